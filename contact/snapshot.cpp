@@ -251,6 +251,8 @@ void write_contents(const Writer& out, const Simulation& simulation, const Metad
   out.number("/options/nsgs_local_max_iterations", s.nsgs.local_max_iterations);
   out.number("/options/nsgs_skip_after", s.nsgs.skip_after);
   out.number("/options/nsgs_revisit_every", s.nsgs.revisit_every);
+  out.number("/options/nsgs_step_rule", static_cast<int>(s.nsgs.step_rule));
+  out.number("/options/nsgs_projection_steps", s.nsgs.projection_steps);
   const hsize_t g = static_cast<hsize_t>(o.friction.groups);
   out.numbers("/options/friction", o.friction.mu.data(), {g, g});
 
@@ -374,6 +376,12 @@ class Reader {
     if (count > 0) H5Dvlen_reclaim(type.get(), space.get(), H5P_DEFAULT, pointers.data());
     return out;
   }
+  bool exists(const std::string& name) const {
+    for (std::size_t end = name.find('/', 1);; end = name.find('/', end + 1)) {
+      if (H5Lexists(file_, name.substr(0, end).c_str(), H5P_DEFAULT) <= 0) return false;
+      if (end == std::string::npos) return true;
+    }
+  }
   std::string string(const std::string& name) const {
     const std::vector<std::string> texts = strings(name);
     if (texts.size() != 1) fail(name, "expected one string, found " + std::to_string(texts.size()));
@@ -468,6 +476,11 @@ StepOptions read_options(const Reader& in) {
   s.nsgs.local_max_iterations = static_cast<int>(in.integer("/options/nsgs_local_max_iterations", 1, kLargestInt));
   s.nsgs.skip_after = static_cast<int>(in.integer("/options/nsgs_skip_after", 0, kLargestInt));
   s.nsgs.revisit_every = static_cast<int>(in.integer("/options/nsgs_revisit_every", 1, kLargestInt));
+  // Absent in snapshots written before the step rules existed: the exact update.
+  if (in.exists("/options/nsgs_step_rule")) {
+    s.nsgs.step_rule = static_cast<NsgsStepRule>(in.integer("/options/nsgs_step_rule", 0, 3));
+    s.nsgs.projection_steps = static_cast<int>(in.integer("/options/nsgs_projection_steps", 1, kLargestInt));
+  }
   const std::vector<hsize_t> dims = in.shape("/options/friction", H5T_FLOAT);
   if (dims.size() != 2 || dims[0] != dims[1] || dims[0] < 1)
     in.fail("/options/friction", "expected a square groups x groups table");

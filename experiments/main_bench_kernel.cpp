@@ -110,13 +110,14 @@ struct KernelResult {
   double gbytes_per_second;
 };
 
-KernelResult time_sweeps(const LocalProblem& p, int sweeps) {
+KernelResult time_sweeps(const LocalProblem& p, int sweeps, NsgsStepRule rule = NsgsStepRule::exact) {
   auto solver = find_solver("nsgs")->make();
   SolverOptions o;
   o.tolerance = 1e-300;  // never converges: a fixed number of sweeps
   o.max_iterations = sweeps;
   o.check_every = sweeps;  // one error evaluation (at the end), excluded below
   o.record_history = true;
+  o.nsgs.step_rule = rule;
   Solution s;
   // Warm up caches and pages, then time.
   solver->solve(p, o, s);
@@ -169,6 +170,22 @@ int main(int argc, char** argv) {
   try {
     const FclibFile f = read_fclib(problems + "/fc2d_granularflowonwall_02020_00213.hdf5");
     row("fc2d_granularflowonwall_02020", f.local);
+  } catch (const std::exception& e) {
+    std::printf("(shared problem skipped: %s)\n", e.what());
+  }
+  // The per-contact update rules (SolverOptions::Nsgs::step_rule): the cost of one update.
+  std::printf("\nnsgs per-contact update rules, ns per contact update (1 projected step for the step rules):\n");
+  std::printf("%-34s %10s %10s %10s %10s\n", "problem", "exact", "spectral", "trace", "normal");
+  auto rules_row = [&](const std::string& name, const LocalProblem& p) {
+    std::printf("%-34s", name.c_str());
+    for (NsgsStepRule rule : {NsgsStepRule::exact, NsgsStepRule::spectral, NsgsStepRule::trace, NsgsStepRule::normal})
+      std::printf(" %10.1f", time_sweeps(p, sweeps, rule).ns_per_update);
+    std::printf("\n");
+  };
+  rules_row("granular lattice, 2000 disks", granular_problem(2000, 42));
+  try {
+    rules_row("fc2d_granularflowonwall_02020", read_fclib(problems + "/fc2d_granularflowonwall_02020_00213.hdf5").local);
+    rules_row("Capsules-i125-1213 (3D)", read_fclib(problems + "/Capsules-i125-1213.hdf5").local);
   } catch (const std::exception& e) {
     std::printf("(shared problem skipped: %s)\n", e.what());
   }

@@ -26,6 +26,8 @@ const std::vector<cli::OptionSpec>& solve_options() {
       {"sweep", true, "nsgs: forward | backward | symmetric | shuffled (default forward)", "ORDER"},
       {"seed", true, "nsgs: seed of the shuffled sweep (default 1)", "S"},
       {"skip-after", true, "nsgs: skip a contact whose impulse stayed 0 for K updates (default 0: never)", "K"},
+      {"step-rule", true, "nsgs: per-contact update exact | spectral | trace | normal (default exact)", "RULE"},
+      {"projection-steps", true, "nsgs: projected steps per contact update for a step rule (default 1)", "K"},
       {"verbose", false, "print every iteration's error on stderr"},
       {"help", false, "show this help"},
   };
@@ -71,6 +73,9 @@ int solve_command(int argc, char** argv) {
   options.nsgs.sweep = parse_sweep(args.text("sweep", "forward"));
   options.nsgs.seed = static_cast<std::uint64_t>(args.integer("seed", 1, 0));
   options.nsgs.skip_after = args.integer("skip-after", 0, 0);
+  if (const std::string rule = args.text("step-rule", "exact"); !parse_step_rule(rule, options.nsgs.step_rule))
+    throw cli::UsageError("option --step-rule: '" + rule + "' is not one of exact, spectral, trace, normal");
+  options.nsgs.projection_steps = args.integer("projection-steps", 1, 1);
   options.verbosity = args.has("verbose") ? 2 : 0;
   options.record_history = true;
   if (std::string why = options.validate(); !why.empty()) throw cli::UsageError(why);

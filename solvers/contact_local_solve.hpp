@@ -18,6 +18,9 @@
 // slip direction, then a bracketing search over phi (robust for any A) if Newton fails.
 
 #include "formulation/cone.hpp"
+#include "solvers/options.hpp"
+
+#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
@@ -289,6 +292,59 @@ inline bool contact_local_solve_3d(const double* A, const double* b, double mu, 
   r[2] = best[2];
   const double accept = 1e-10 * (gscale + scale * (std::abs(best[0]) + std::abs(best[1]) + std::abs(best[2])));
   return best_residual <= accept;
+}
+
+// Per-contact step rho of the projected local update for a step rule other than exact
+// (SolverOptions::Nsgs::step_rule), from the block A = W_aa, stored in all D entries:
+//   spectral: rho = 1 / lambda_max((A + A^T) / 2),  trace: rho = D / trace(A),
+//   normal: rho = 1 / A_NN.
+// A scalar step keeps the fixed points of r = P_K(r - rho (u + s)) the Coulomb solutions
+// (-rho (u + s) in N_K(r) <=> -(u + s) in N_K(r) only for rho > 0 scalar).
+// A non-positive or non-finite curvature gives rho = 0 (the contact is left as it is).
+template <int D>
+inline void contact_step_lengths(const double* A, NsgsStepRule rule, double* rho) {
+  auto inverse = [](double x) { return (x > 0.0 && std::isfinite(x)) ? 1.0 / x : 0.0; };
+  double curvature = 0.0;
+  if (rule == NsgsStepRule::normal) {
+    curvature = A[0];
+  } else if (rule == NsgsStepRule::trace) {
+    for (int i = 0; i < D; ++i) curvature += A[i * D + i];
+    curvature /= D;
+  } else {
+    Eigen::Matrix<double, D, D> S;
+    for (int i = 0; i < D; ++i)
+      for (int j = 0; j < D; ++j) S(i, j) = 0.5 * (A[i * D + j] + A[j * D + i]);
+    if (!S.allFinite()) {
+      curvature = std::numeric_limits<double>::quiet_NaN();
+    } else {
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, D, D>> eig;
+      eig.computeDirect(S, Eigen::EigenvaluesOnly);
+      curvature = eig.eigenvalues()(D - 1);
+    }
+  }
+  for (int i = 0; i < D; ++i) rho[i] = inverse(curvature);
+}
+
+// `steps` projected steps of one contact's De Saxce fixed point (formulation.md §3),
+//   u = A r + b,  s = (mu |u_T|, 0),  r <- P_K(r - rho * (u + s)),
+// starting from and writing r (D). Its fixed points are the local Coulomb solutions.
+template <int D>
+inline void contact_projected_steps(const double* A, const double* b, double mu, const double* rho,
+                                    int steps, double* r) {
+  for (int step = 0; step < steps; ++step) {
+    double u[D];
+    local_velocity<D>(A, b, r, u);
+    double z[D];
+    if constexpr (D == 1) {
+      z[0] = r[0] - rho[0] * u[0];
+    } else {
+      const double ut = (D == 2) ? std::abs(u[1]) : std::hypot(u[1], u[2]);
+      z[0] = r[0] - rho[0] * (u[0] + mu * ut);
+      for (int k = 1; k < D; ++k) z[k] = r[k] - rho[k] * u[k];
+    }
+    friction_cone_projection<D>(z, mu);
+    for (int k = 0; k < D; ++k) r[k] = z[k];
+  }
 }
 
 }  // namespace nscd

@@ -5,7 +5,9 @@
 //   b_a = q_a + sum_{c != a} W_ac r_c        (local free velocity, others frozen)
 //   r_a <- (1 - omega) r_a + omega * local_solve(W_aa, b_a, mu_a)
 //
-// with the exact local solves of contact_local_solve.hpp. W is read as d x d
+// with the exact local solves of contact_local_solve.hpp, or (nsgs.step_rule other
+// than exact) with projected steps of length rho_a fixed per contact from W_aa
+// (contact_step_lengths, contact_projected_steps). W is read as d x d
 // blocks row by row (formulation/block_matrix.hpp): one pass over W per sweep.
 // The error of formulation.md §4 is evaluated every `check_every` sweeps with a
 // separate u = W r + q; the best iterate is kept and returned.
@@ -39,6 +41,9 @@ struct NsgsWork {
   const double* mu;  // nc
   double omega;
   int local_iterations;
+  NsgsStepRule step_rule;
+  int projection_steps;
+  const double* rho;             // d*nc: per-contact diagonal steps (step rules other than exact)
   int skip_after;                // see SolverOptions::Nsgs
   int revisit_every;
   std::vector<int>& zero_updates;  // nc: consecutive updates that left r_a = 0
@@ -75,7 +80,9 @@ struct NsgsWork {
       for (int i = 0; i < D; ++i) rnew[i] = 0.0;
     } else {
       const double* A = W.values.data() + static_cast<std::size_t>(diag) * DD;
-      if constexpr (D == 1)
+      if (step_rule != NsgsStepRule::exact)
+        contact_projected_steps<D>(A, b, mu[a], rho + a * D, projection_steps, rnew);
+      else if constexpr (D == 1)
         rnew[0] = (b[0] >= 0.0 || !(A[0] > 0.0)) ? 0.0 : -b[0] / A[0];  // projected GS on the LCP
       else if constexpr (D == 2)
         contact_local_solve_2d(A, b, mu[a], rnew);
@@ -99,9 +106,17 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
   const int m = problem.size();
   const BlockSparseMatrix W = BlockSparseMatrix::from_sparse(problem.W, D);
   std::vector<int> zero_updates(nc, 0);
+  std::vector<double> rho;
+  if (options.nsgs.step_rule != NsgsStepRule::exact) {
+    rho.assign(static_cast<std::size_t>(m), 0.0);
+    for (int a = 0; a < nc; ++a)
+      if (W.diagonal[a] >= 0)
+        contact_step_lengths<D>(W.values.data() + static_cast<std::size_t>(W.diagonal[a]) * D * D,
+                                options.nsgs.step_rule, rho.data() + a * D);
+  }
   NsgsWork<D> work{W, problem.q.data(), problem.mu.data(), options.nsgs.relaxation,
-                   options.nsgs.local_max_iterations, options.nsgs.skip_after, options.nsgs.revisit_every,
-                   zero_updates};
+                   options.nsgs.local_max_iterations, options.nsgs.step_rule, options.nsgs.projection_steps,
+                   rho.data(), options.nsgs.skip_after, options.nsgs.revisit_every, zero_updates};
 
   Vector r = options.warm_start.size() == m ? options.warm_start : Vector::Zero(m);
   for (int a = 0; a < nc; ++a) friction_cone_projection<D>(r.data() + a * D, problem.mu[a]);

@@ -5,6 +5,25 @@
 
 namespace nscd {
 
+const char* step_rule_name(NsgsStepRule rule) {
+  switch (rule) {
+    case NsgsStepRule::exact: return "exact";
+    case NsgsStepRule::spectral: return "spectral";
+    case NsgsStepRule::trace: return "trace";
+    case NsgsStepRule::normal: return "normal";
+  }
+  return "?";
+}
+
+bool parse_step_rule(const std::string& text, NsgsStepRule& rule) {
+  for (NsgsStepRule r : {NsgsStepRule::exact, NsgsStepRule::spectral, NsgsStepRule::trace, NsgsStepRule::normal})
+    if (text == step_rule_name(r)) {
+      rule = r;
+      return true;
+    }
+  return false;
+}
+
 std::string SolverOptions::validate() const {
   std::ostringstream msg;
   if (!(tolerance > 0.0) || !std::isfinite(tolerance))
@@ -22,6 +41,8 @@ std::string SolverOptions::validate() const {
   else if (nsgs.skip_after < 0 || nsgs.revisit_every < 1)
     msg << "nsgs.skip_after must be >= 0 and nsgs.revisit_every >= 1 (got " << nsgs.skip_after << ", "
         << nsgs.revisit_every << ")";
+  else if (nsgs.projection_steps < 1)
+    msg << "nsgs.projection_steps must be >= 1 (got " << nsgs.projection_steps << ")";
   else if (!(lemke.zero_tolerance > 0.0 && lemke.zero_tolerance <= 1e-3))
     msg << "lemke.zero_tolerance must be in (0, 1e-3] (got " << lemke.zero_tolerance << ")";
   else if (!(nlopt.xtol_rel >= 0.0) || !(nlopt.ftol_rel >= 0.0))

@@ -13,6 +13,12 @@ namespace nscd {
 
 enum class SweepOrder { forward, backward, symmetric, shuffled };
 
+// How nsgs updates one contact (SolverOptions::Nsgs::step_rule).
+enum class NsgsStepRule { exact, spectral, trace, normal };
+const char* step_rule_name(NsgsStepRule rule);
+// Parses "exact" | "spectral" | "trace" | "normal"; false when the text is none of them.
+bool parse_step_rule(const std::string& text, NsgsStepRule& rule);
+
 struct SolverOptions {
   // Stop when err (formulation.md §4, the same measure for every backend) <= tolerance.
   double tolerance = 1e-8;                 // dimensionless, > 0
@@ -36,6 +42,18 @@ struct SolverOptions {
     // The error is always evaluated on every contact, so convergence is not affected.
     int skip_after = 0;                    // updates, >= 0
     int revisit_every = 10;                // sweeps, >= 1
+    // The per-contact update. exact: the closed-form (2D) / slip-angle Newton (3D) local
+    // solve of contact_local_solve.hpp, no step length. The other rules replace it by
+    // projected steps on the De Saxce fixed point (formulation.md §3):
+    //   r_a <- P_K(r_a - rho_a * (W_aa r_a + b_a + s_a)),  s_a = (mu |u_T|, 0),
+    // with a per-contact scalar step rho_a set once from W_aa before the sweeps:
+    //   spectral: rho = 1 / lambda_max(sym W_aa)   (Siconos' SPECTRAL_NORM; nonexpansive)
+    //   trace:    rho = d / trace(W_aa)            (Chrono's projected SOR)
+    //   normal:   rho = 1 / (W_aa)_NN              (the normal compliance, LMGC90-like)
+    // The step is a scalar per contact on purpose: with different steps on the normal and
+    // tangential rows the fixed points of the projection are no longer Coulomb solutions.
+    NsgsStepRule step_rule = NsgsStepRule::exact;
+    int projection_steps = 1;              // projected steps per contact update (step rules only), >= 1
   } nsgs;
 
   // fb-newton: semismooth Newton on the Fischer-Burmeister function (solvers/fb_newton.cpp).
