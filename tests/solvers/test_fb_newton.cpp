@@ -33,13 +33,18 @@ std::string history_tail(const SolverReport& report, std::size_t count) {
 // Fast local convergence: each of the last two Newton steps (those that end at the
 // converged iterate) satisfies err_{k+1} <= C err_k^1.5 with C = 1e3 (err is relative,
 // so C absorbs the problem's scale; observed C is 30 to 200 on the shared problems).
-void check_superlinear_tail(const SolverReport& report) {
+// Quadratic convergence near the solution, e_{k+1} <= C e_k^2, over the last two Newton
+// steps. The constant is large on the hyperstatic shared problems (measured 5e5 - 1.3e6 on
+// fc2d_02020 and Capsules: the regularised Newton matrix is ill-conditioned there), so the
+// test bounds C by 1e7 and also asks each step to gain a decade.
+void check_quadratic_tail(const SolverReport& report) {
   INFO("history tail:\n" << history_tail(report, 6));
   REQUIRE(report.history.size() >= 3);
   const std::size_t n = report.history.size();
   for (std::size_t k = n - 2; k < n; ++k) {
     const double before = report.history[k - 1].error, after = report.history[k].error;
-    CHECK(after <= 1e3 * std::pow(before, 1.5));
+    CHECK(after <= 1e7 * before * before);
+    CHECK(after <= 0.1 * before);
   }
 }
 
@@ -78,7 +83,7 @@ TEST_CASE("fb-newton reaches 1e-10 on the dense 2D granular problem", "[fb-newto
   CHECK(report.status == SolverStatus::converged);
   CHECK(report.error <= 1e-10);
   CHECK(local_error(file.local, s.r).error == Approx(report.error).epsilon(1e-6).margin(1e-15));
-  check_superlinear_tail(report);
+  check_quadratic_tail(report);
 }
 
 TEST_CASE("fb-newton converges fast near the solution on Capsules (3D)", "[fb-newton]") {
@@ -93,7 +98,7 @@ TEST_CASE("fb-newton converges fast near the solution on Capsules (3D)", "[fb-ne
                                  << history_tail(report, 6));
   CHECK(report.status == SolverStatus::converged);
   CHECK(report.error <= 1e-10);
-  check_superlinear_tail(report);
+  check_quadratic_tail(report);
 }
 
 TEST_CASE("fb-newton agrees with nsgs on random frictionless SPD problems", "[fb-newton]") {
