@@ -561,6 +561,17 @@ void Simulation::dump_step(const std::string& path) const {
                              ? "Moreau-Jean step: W = H^T M^-1 H, q = H^T v_free + w (formulation.md 1-2)"
                              : "Moreau-Jean step solved normal-only (mu = 0); tangential rows decoupled: W_TT = W_NN, "
                                "q_T = 0 (formulation.md 1-2)";
+  // The step's warm start (the previous step's impulses matched by contact identity) as
+  // /guesses/1, so that a bench run on the file can start where the engine started.
+  if (solve_options_.warm_start.size() == problem_.size() && nc > 0) {
+    Solution guess;
+    guess.r = Vector::Zero(local.size());
+    for (int a = 0; a < nc; ++a)
+      for (int i = 0; i < problem_.dimension; ++i)
+        guess.r[2 * a + i] = solve_options_.warm_start[problem_.dimension * a + i];
+    guess.u = local.W * guess.r + local.q;
+    file.guesses.push_back(std::move(guess));
+  }
   file.solution = std::move(solution);
   write_fclib(path, file);
 }

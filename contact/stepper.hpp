@@ -178,7 +178,8 @@ class Simulation {
   // solution (r, u).
   const LocalProblem& local_problem() const { return problem_; }
   const Solution& local_solution() const { return solution_; }
-  // Writes the last step's local problem with its solution as an FCLIB file (atomic).
+  // Writes the last step's local problem with its solution as an FCLIB file (atomic), and
+  // the step's warm start as /guesses/1.
   // A normal-only problem is written as d = 2 with mu = 0: tangential rows decoupled
   // (W_TT = W_NN of the contact, W_NT = 0, q_T = 0, r_T = 0), an equivalent problem;
   // set shortcuts = false for the physical tangential rows. Throws FclibError.

@@ -294,7 +294,8 @@ class Series {
 }  // namespace
 
 BiaxialResult run_biaxial(const BiaxialParameters& p, const std::string& folder, bool resume,
-                          const std::function<void(const BiaxialProgress&)>& progress) {
+                          const std::function<void(const BiaxialProgress&)>& progress,
+                          const BiaxialExtras& extras) {
   using Clock = std::chrono::steady_clock;
   const auto wall_start = Clock::now();
   const fs::path dir(folder);
@@ -304,6 +305,13 @@ BiaxialResult run_biaxial(const BiaxialParameters& p, const std::string& folder,
   DriverState state;
   Series series;
   std::unique_ptr<Simulation> sim;
+  // The step's local problem as FCLIB, for the steps asked for (BiaxialExtras).
+  auto dump_if_asked = [&] {
+    const long long n = sim->step_index();
+    if (std::find(extras.dump_steps.begin(), extras.dump_steps.end(), n) == extras.dump_steps.end()) return;
+    fs::create_directories(dir / "dumps");
+    sim->dump_step((dir / "dumps" / ("step_" + std::to_string(n) + ".hdf5")).string());
+  };
   if (resume) {
     Snapshot snap = read_snapshot(checkpoint.string());
     state = from_metadata(snap.metadata, checkpoint.string());
@@ -358,6 +366,7 @@ BiaxialResult run_biaxial(const BiaxialParameters& p, const std::string& folder,
     while (true) {
       push_walls(true);
       sim->step();
+      dump_if_asked();
       ++state.compaction_steps;
       {
         Bodies& bodies = sim->bodies();
@@ -429,6 +438,7 @@ BiaxialResult run_biaxial(const BiaxialParameters& p, const std::string& folder,
     while (eps_q < p.eps_q_max) {
       push_walls(false);
       const StepReport r = sim->step();
+      dump_if_asked();
       const BoxGeometry b = box();
       const Strains e = strains(b, box0);
       eps_q = e.eps_q;
@@ -499,6 +509,7 @@ const std::vector<cli::OptionSpec>& biaxial_options() {
       {"out", true, "the run's folder (created)", "DIR"},
       {"resume", false, "continue the run in --out from its checkpoint (parameters from DIR/parameters.toml)"},
       {"quiet", false, "no progress line"},
+      {"dump-step", true, "write these steps' local problems as FCLIB files DIR/dumps/step_N.hdf5 (global step numbers)", "N,..."},
       {"no-plots", false, "skip the matplotlib plots (scripts/plot_biaxial.py)"},
       {"help", false, "show this help"},
   };
@@ -529,6 +540,15 @@ int biaxial_command(int argc, char** argv) {
   if (!args.has("out")) throw cli::UsageError("option --out is required");
   const std::string out = args.text("out", "");
   const bool resume = args.has("resume");
+  BiaxialExtras extras;
+  if (args.has("dump-step"))
+    for (const std::string& text : args.list("dump-step", "")) {
+      char* end = nullptr;
+      const long long n = std::strtoll(text.c_str(), &end, 10);
+      if (text.empty() || *end != '\0' || n < 1)
+        throw cli::UsageError("option --dump-step: '" + text + "' is not a step number >= 1");
+      extras.dump_steps.push_back(n);
+    }
   Config config;
   if (resume) {
     for (const char* o : {"preset", "eta", "seed", "solver", "tol", "config", "set"})
@@ -567,7 +587,7 @@ int biaxial_command(int argc, char** argv) {
                    pr.steps_per_second, format_duration(pr.eta_seconds).c_str());
     std::fflush(stderr);
   };
-  const BiaxialResult r = run_biaxial(parameters, out, resume, progress);
+  const BiaxialResult r = run_biaxial(parameters, out, resume, progress, extras);
   if (!quiet) std::fprintf(stderr, "\n");
   write_biaxial_summary(parameters, out);
   const std::string plot = "/usr/bin/python3 '" + std::string(NSCD_SOURCE_DIR) + "/scripts/plot_biaxial.py' '" + out +

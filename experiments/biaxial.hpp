@@ -20,6 +20,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace nscd {
 
@@ -90,10 +91,18 @@ struct BiaxialResult {
   bool compaction_converged = false;
 };
 
+// What a run does besides the test itself, without changing its results.
+struct BiaxialExtras {
+  // Global step indices (counted from the first compaction step) whose local problem is
+  // written as an FCLIB file DIR/dumps/step_N.hdf5 (Simulation::dump_step).
+  std::vector<long long> dump_steps;
+};
+
 // Runs (or, with resume, continues) the test in `folder`. Bad parameters or an
 // unusable folder throw cli::UsageError; `progress` is called every few seconds.
 BiaxialResult run_biaxial(const BiaxialParameters& parameters, const std::string& folder, bool resume,
-                          const std::function<void(const BiaxialProgress&)>& progress);
+                          const std::function<void(const BiaxialProgress&)>& progress,
+                          const BiaxialExtras& extras = {});
 
 // `nscd biaxial --preset P --eta E [--seed S] [--solver NAME --tol T] [--config F] [--set k=v] --out DIR [--resume]`
 int biaxial_command(int argc, char** argv);

@@ -306,6 +306,14 @@ TEST_CASE("dump_step writes the step's problem as FCLIB, d = 1 expanded to d = 2
   // The step's impulses solve the file's problem (to the step's tolerance; a hyperstatic
   // packing has many solutions, so compare by error, formulation.md §5).
   CHECK(local_error(file.local, file.solution->r).error <= options.solver_options.tolerance);
+  // The warm start the engine used (previous impulses by contact identity) is /guesses/1.
+  REQUIRE(file.guesses.size() == 1);
+  const Vector& guess = file.guesses[0].r;
+  REQUIRE(guess.size() == 2 * nc);
+  for (int a = 0; a < nc; ++a) CHECK(std::isfinite(guess[2 * a]));
+  CHECK(guess.norm() > 0.0);
+  if (frictionless)
+    for (int a = 0; a < nc; ++a) CHECK(guess[2 * a + 1] == 0.0);
 }
 
 TEST_CASE("step reports and the history account for every step", "[stepper]") {

@@ -146,6 +146,8 @@ TEST_CASE("biaxial CLI: bad input is one line, exit code 2, nothing written", "[
       {"--preset huge", "preset"},
       {"--tol -1", "tolerance"},
       {"--solver nope", "nope"},
+      {"--eta 0.3 --dump-step 0", "dump-step"},
+      {"--eta 0.3 --dump-step x", "dump-step"},
   };
   for (const auto& [args, message] : cases) {
     INFO(args);
@@ -159,4 +161,19 @@ TEST_CASE("biaxial CLI: bad input is one line, exit code 2, nothing written", "[
   const auto r = run_command(nscd_binary() + " biaxial --resume --out " + tmp.file("nothing"));
   CHECK(r.exit_code == 2);
   CHECK_THAT(r.output, Catch::Matchers::Contains("does not exist"));
+}
+
+TEST_CASE("biaxial --dump-step writes the step's problem with the engine's warm start", "[biaxial]") {
+  TempDir tmp;
+  const std::string out = tmp.file("run");
+  const auto r = run_command(tiny_args(0.3, out) + " --dump-step 30");
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+  const std::string dump = out + "/dumps/step_30.hdf5";
+  REQUIRE(fs::exists(dump));
+  // The dumped problem is an FCLIB file nscd solve reads, with /guesses/1 (the warm start).
+  const auto solved = run_command(nscd_binary() + " solve " + dump + " --guess 1 --tol 1e-6");
+  INFO(solved.output);
+  CHECK(solved.exit_code == 0);
+  CHECK_THAT(solved.output, Catch::Matchers::Contains("\"status\": \"converged\""));
 }
