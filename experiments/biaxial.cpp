@@ -509,6 +509,7 @@ const std::vector<cli::OptionSpec>& biaxial_options() {
       {"out", true, "the run's folder (created)", "DIR"},
       {"resume", false, "continue the run in --out from its checkpoint (parameters from DIR/parameters.toml)"},
       {"quiet", false, "no progress line"},
+      {"summarize", false, "recompute DIR/summary.toml, the pdf CSVs and the plots of a finished run in --out"},
       {"dump-step", true, "write these steps' local problems as FCLIB files DIR/dumps/step_N.hdf5 (global step numbers)", "N,..."},
       {"no-plots", false, "skip the matplotlib plots (scripts/plot_biaxial.py)"},
       {"help", false, "show this help"},
@@ -529,7 +530,7 @@ std::string format_duration(double s) {
 int biaxial_command(int argc, char** argv) {
   cli::Arguments args(argc, argv, 2, biaxial_options());
   if (args.has("help")) {
-    std::cout << "usage: nscd biaxial --preset P --eta E [--seed S] [--solver NAME --tol T] --out DIR [--resume]\n\n"
+    std::cout << "usage: nscd biaxial --preset P --eta E [--seed S] [--solver NAME --tol T] --out DIR [--resume | --summarize]\n\n"
                  "Prepares a packing (geometric deposition, isotropic compaction) and runs the biaxial\n"
                  "compression test of Azema & Radjai (2010). Writes DIR/parameters.toml, DIR/series.csv,\n"
                  "DIR/snapshots/*.h5 and DIR/checkpoint.h5; a killed run continues with --resume.\n\noptions:\n"
@@ -540,6 +541,23 @@ int biaxial_command(int argc, char** argv) {
   if (!args.has("out")) throw cli::UsageError("option --out is required");
   const std::string out = args.text("out", "");
   const bool resume = args.has("resume");
+  if (args.has("summarize")) {
+    for (const char* o : {"preset", "eta", "seed", "solver", "tol", "config", "set", "resume", "dump-step"})
+      if (args.has(o)) throw cli::UsageError(std::string("option --") + o + ": --summarize takes everything from " + out + "/parameters.toml");
+    const fs::path params = fs::path(out) / "parameters.toml";
+    if (!fs::exists(params)) throw cli::UsageError("option --summarize: " + params.string() + " does not exist");
+    Config config;
+    config.read_file(params.string());
+    const BiaxialParameters parameters = BiaxialParameters::from_config(config);
+    write_biaxial_summary(parameters, out);
+    const std::string plot = "/usr/bin/python3 '" + std::string(NSCD_SOURCE_DIR) + "/scripts/plot_biaxial.py' '" + out +
+                             "' > /dev/null";
+    if (!args.has("no-plots") && std::system(plot.c_str()) != 0)
+      std::fprintf(stderr, "nscd biaxial: plotting failed (%s); the summary is complete\n", plot.c_str());
+    std::printf("nscd biaxial: summary of %s rewritten (summary.toml, pdf_fn.csv, pdf_ft.csv%s)\n", out.c_str(),
+                args.has("no-plots") ? "" : ", plots/");
+    return 0;
+  }
   BiaxialExtras extras;
   if (args.has("dump-step"))
     for (const std::string& text : args.list("dump-step", "")) {

@@ -200,6 +200,17 @@ void write_biaxial_summary(const BiaxialParameters& p, const std::string& folder
       put(std::string(key) + ".initial", initial.samples[key].front());
     for (int c = 0; c <= 12; ++c) put("P_c." + std::to_string(c) + ".initial", initial.samples["P_c." + std::to_string(c)].front());
   }
+  // a_p at several stages of shear (paper Fig. of a_p against eta at several eps_q), from
+  // the snapshot written at that eps_q, when the run has one.
+  for (const char* at : {"0.10", "0.20", "0.30", "0.40"}) {
+    const fs::path file = dir / "snapshots" / (std::string("eps_q_") + at + "00.h5");
+    if (!fs::exists(file)) continue;
+    const Snapshot snap = read_snapshot(file.string());
+    const Bodies& b = snap.simulation.bodies();
+    const PackingAnalysis a =
+        analyze_packing(b, snap.simulation.contacts(), snap.simulation.options().time_step, box_inner_faces(b), ao);
+    put(std::string("a_p.at_") + at, a.orientations.a_p);
+  }
   if (!radial.empty()) {
     const PdfFit fn = fit_force_pdf(radial), ft = fit_force_pdf(orthoradial);
     put("fn.alpha", fn.exponential_rate);

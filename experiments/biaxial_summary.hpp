@@ -17,6 +17,8 @@
 //                 a_c_cc, a_c_cs, a_c_ss (partial anisotropies) (mean/std over the residual
 //                 snapshots); P_c.0 ... P_c.12 (means); *.initial for solid_fraction, z,
 //                 floating_fraction, a_p, a_c, k_cc, k_cs, k_ss, P_c.*
+//                 a_p.at_0.10 / 0.20 / 0.30 / 0.40: a_p of the snapshot at that eps_q (absent past
+//                 the run's end)
 //     force pdfs: fn.alpha, fn.beta, ft.alpha, ft.beta: fits of the pooled residual samples of
 //                 f_n'/<f_n'> and |f_t'|/<|f_t'|> (branch frame, paper section VI)
 //   pdf_fn.csv, pdf_ft.csv   the pooled histograms: centre,density,count

@@ -83,6 +83,10 @@ Q = [
     ("P_c.peak", "P(c) peak c (residual)", "up", "l. 707: peak slides from c = 3 to c = 5"),
     ("P_c.max", "largest c with P(c) ≥ 0.5 %", "up", "l. 700-704: broadens, up to 10 neighbours at η = 0.7"),
     ("a_p.initial", "a_p initial", "small_0.4", "l. 622: isotropic (a_p ≈ 0) for η ≤ 0.4 initially"),
+    ("a_p.at_0.10", "a_p at ε_q = 0.10", "", ""),
+] + [
+    ("a_p.at_" + s, "a_p at ε_q = " + s, "negative", "l. 623-624: negative at nearly all stages of shear") for s in ("0.20", "0.30", "0.40")
+] + [
     ("a_p", "a_p residual", "negative", "l. 624-627: negative, nearly independent of η, ~ −0.35"),
     ("a_c", "a_c", "up", "l. 898: increases from 0.3 to 0.7"),
     ("a_c_branch", "a'_c", "rise_fall", "l. 898-899: slight increase, then declines to ≈ 0"),
@@ -111,7 +115,7 @@ Q = [
 ]
 EXTRA = ["max_penetration.max", "z_cc", "z_cs", "z_ss", "a_c_cc", "a_c_cs", "a_c_ss", "inertia_number", "solver_iterations",
          "solver_error", "residual.eps_q_begin", "residual.eps_q_end", "particles"] + ["P_c.%d" % c for c in range(2, 13)]
-NO_DISKS = {"a_p", "a_p.initial"}   # disks have no orientation: left out at eta = 0
+NO_DISKS = {"a_p", "a_p.initial", "a_p.at_0.10", "a_p.at_0.20", "a_p.at_0.30", "a_p.at_0.40"}   # disks have no orientation: left out at eta = 0
 
 RULES = """\
 Trend rules (applied to the seed-mean of each quantity as a sequence over the η values
@@ -666,6 +670,8 @@ def make_plots(sweep, runs, etas, table, fits, network_etas, size_note):
     def p_other(name):
         fig, axes = plt.subplots(1, 3, figsize=(13.5, 4.0))
         _errorbar(axes[0], etas, table, "a_p.initial", color="0.55", label="initial", ls=":")
+        for at, grey in (("0.10", "0.75"), ("0.20", "0.6"), ("0.30", "0.45"), ("0.40", "0.3")):
+            _errorbar(axes[0], etas, table, "a_p.at_" + at, color=grey, label=r"$\varepsilon_q$ = " + at, ls="--")
         _errorbar(axes[0], etas, table, "a_p", color="black", label="residual", ls="-")
         _paper_points(axes[0], "a_p")
         axes[0].axhline(0, color="0.5", lw=0.8)

@@ -177,3 +177,28 @@ TEST_CASE("biaxial --dump-step writes the step's problem with the engine's warm 
   CHECK(solved.exit_code == 0);
   CHECK_THAT(solved.output, Catch::Matchers::Contains("\"status\": \"converged\""));
 }
+
+TEST_CASE("biaxial --summarize rewrites the summary of a finished run, identical", "[biaxial]") {
+  TempDir tmp;
+  const std::string out = tmp.file("run");
+  REQUIRE(run_command(tiny_args(0.4, out)).exit_code == 0);
+  auto read = [](const std::string& path) {
+    std::ifstream in(path);
+    std::stringstream text;
+    text << in.rdbuf();
+    return text.str();
+  };
+  const std::string before = read(out + "/summary.toml");
+  REQUIRE(!before.empty());
+  fs::remove(out + "/summary.toml");
+  const auto r = run_command(nscd_binary() + " biaxial --summarize --no-plots --out " + out);
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+  CHECK(read(out + "/summary.toml") == before);
+  // --summarize takes its parameters from the run: other options are refused.
+  const auto bad = run_command(nscd_binary() + " biaxial --summarize --eta 0.2 --out " + out);
+  CHECK(bad.exit_code == 2);
+  CHECK_THAT(bad.output, Catch::Matchers::Contains("--eta"));
+  const auto missing = run_command(nscd_binary() + " biaxial --summarize --out " + tmp.file("none"));
+  CHECK(missing.exit_code == 2);
+}
