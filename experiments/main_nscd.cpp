@@ -2,10 +2,12 @@
 // Exit codes: 0 success, 2 bad input (one line on stderr), 3 a solver that did not
 // converge, 1 an unexpected internal error.
 
+#include "contact/snapshot.hpp"
 #include "experiments/bench_command.hpp"
 #include "experiments/bench_step_command.hpp"
 #include "experiments/biaxial.hpp"
 #include "experiments/cli.hpp"
+#include "experiments/drop_command.hpp"
 #include "experiments/solve_command.hpp"
 #include "experiments/stress_command.hpp"
 #include "experiments/sweep_command.hpp"
@@ -28,6 +30,7 @@ void print_help() {
       "  sweep                biaxial runs over eta (parallel), then the comparison with the paper\n"
       "  bench PROBLEMS...    run time against error: every solver, problem and tolerance; CSV, plots\n"
       "  bench-step           the engine's cost per particle and step, by phase; shortcuts vs general path\n"
+      "  drop                 particles dropped into a box under gravity: snapshots and a picture of the pile\n"
       "  stress               every backend on families of hard hand-made local problems; honesty checks\n"
       "  solvers              list the registered backends\n"
       "  help                 this text\n";
@@ -58,6 +61,7 @@ int main(int argc, char** argv) {
     if (command == "biaxial") return nscd::biaxial_command(argc, argv);
     if (command == "sweep") return nscd::sweep_command(argc, argv);
     if (command == "bench-step") return nscd::bench_step_command(argc, argv);
+    if (command == "drop") return nscd::drop_command(argc, argv);
     if (command == "stress") return nscd::stress_command(argc, argv);
     if (command == "solvers") return list_solvers();
     std::cerr << "nscd: unknown command '" << command << "' (see nscd --help)\n";
@@ -66,6 +70,9 @@ int main(int argc, char** argv) {
     std::cerr << "nscd " << command << ": " << e.what() << '\n';
     return 2;
   } catch (const nscd::FclibError& e) {
+    std::cerr << "nscd " << command << ": " << e.what() << '\n';
+    return 2;
+  } catch (const nscd::SnapshotError& e) {  // an unreadable or inconsistent snapshot / checkpoint
     std::cerr << "nscd " << command << ": " << e.what() << '\n';
     return 2;
   } catch (const std::exception& e) {
