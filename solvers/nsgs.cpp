@@ -10,7 +10,12 @@
 // (contact_step_lengths, contact_projected_steps). W is read as d x d
 // blocks row by row (formulation/block_matrix.hpp): one pass over W per sweep.
 // The error of formulation.md §4 is evaluated every `check_every` sweeps with a
-// separate u = W r + q; the best iterate is kept and returned.
+// separate u = W r + q, and (nsgs.predict_check) after a sweep whose cheap estimate
+// kappa * ||(W_aa dr_a)_a|| / scale predicts the tolerance is reached: after an exact
+// local update the error of contact a comes from its neighbours' later changes, of the
+// size of the velocity changes W_aa dr_a; kappa calibrates the estimate against the
+// last evaluation (made after the first sweep, whenever the estimate has fallen a
+// decade since, and after 25 % more sweeps). The best iterate is kept and returned.
 
 #include "formulation/block_matrix.hpp"
 #include "formulation/error.hpp"
@@ -47,6 +52,7 @@ struct NsgsWork {
   int skip_after;                // see SolverOptions::Nsgs
   int revisit_every;
   std::vector<int>& zero_updates;  // nc: consecutive updates that left r_a = 0
+  double change_sq = 0.0;          // this sweep's sum of ||W_aa (r_a new - r_a old)||^2
 
   // One visit of contact a in sweep `sweep`: skipped while its impulse has stayed zero
   // (LMGC90's skipping), else updated.
@@ -59,7 +65,7 @@ struct NsgsWork {
   }
 
   // One contact update (the formula in the file comment).
-  void update(int a, double* r) const {
+  void update(int a, double* r) {
     constexpr int DD = D * D;
     double b[D];
     for (int i = 0; i < D; ++i) b[i] = q[a * D + i];
@@ -89,11 +95,21 @@ struct NsgsWork {
       else
         contact_local_solve_3d(A, b, mu[a], rnew, local_iterations);
     }
+    double rold[D];
+    for (int i = 0; i < D; ++i) rold[i] = ra[i];
     if (omega == 1.0) {
       for (int i = 0; i < D; ++i) ra[i] = rnew[i];
     } else {
       for (int i = 0; i < D; ++i) ra[i] = (1.0 - omega) * ra[i] + omega * rnew[i];
       friction_cone_projection<D>(ra, mu[a]);  // keep r_a in K after relaxation
+    }
+    if (diag >= 0) {
+      const double* A = W.values.data() + static_cast<std::size_t>(diag) * DD;
+      for (int i = 0; i < D; ++i) {
+        double du = 0.0;
+        for (int j = 0; j < D; ++j) du += A[i * D + j] * (ra[j] - rold[j]);
+        change_sq += du * du;
+      }
     }
   }
 };
@@ -126,11 +142,20 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
   std::iota(order.begin(), order.end(), 0);
   std::mt19937_64 rng(options.nsgs.seed);
 
+  // The predicted checks (nsgs.predict_check): scale = max(||q||, ||r||, ||u||) and
+  // kappa = err / estimate at the last evaluation.
+  const double q_norm = problem.q.norm();
+  double scale = q_norm, kappa = 1.0, last_estimate = 0.0, evaluated_estimate = 0.0;
+  int evaluated_iteration = 0;
   // Error at r, keeping the best iterate; returns err.
   auto evaluate = [&](int iteration) {
     W.multiply(r.data(), u.data());
     u += problem.q;
     const double e = local_error(problem, r, u).error;
+    scale = std::max({q_norm, r.norm(), u.norm()});
+    if (last_estimate > 0.0 && std::isfinite(e)) kappa = std::max(e / last_estimate, 1e-3);
+    evaluated_estimate = last_estimate;
+    evaluated_iteration = iteration;
     if (e < best_error || !std::isfinite(best_error)) {
       best_error = e;
       best_r = r;
@@ -141,6 +166,7 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
   bool stopped = evaluate(0);
   int iteration = 0;
   while (!stopped && iteration < options.max_iterations) {
+    work.change_sq = 0.0;
     switch (options.nsgs.sweep) {
       case SweepOrder::forward:
         for (int a = 0; a < nc; ++a) work.visit(a, r.data(), iteration);
@@ -158,7 +184,16 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
         break;
     }
     ++iteration;
-    if (iteration % options.check_every == 0 || iteration == options.max_iterations)
+    last_estimate = scale > 0.0 ? std::sqrt(work.change_sq) / scale : 0.0;
+    // Evaluate when the prediction reaches the tolerance, and to recalibrate kappa after
+    // the first sweep and whenever the estimate has fallen a decade since the last one.
+    // A stall of the error that the estimate does not follow is caught by evaluating
+    // again after 25 % more sweeps (and at least 5).
+    const bool predicted = options.nsgs.predict_check &&
+                           (kappa * last_estimate <= options.tolerance || evaluated_estimate == 0.0 ||
+                            last_estimate <= 0.1 * evaluated_estimate ||
+                            (4 * iteration >= 5 * evaluated_iteration && iteration - evaluated_iteration >= 5));
+    if (iteration % options.check_every == 0 || iteration == options.max_iterations || predicted)
       stopped = evaluate(iteration);
     else if (monitor.seconds() >= options.time_limit)
       stopped = evaluate(iteration);

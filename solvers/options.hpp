@@ -54,6 +54,14 @@ struct SolverOptions {
     // tangential rows the fixed points of the projection are no longer Coulomb solutions.
     NsgsStepRule step_rule = NsgsStepRule::exact;
     int projection_steps = 1;              // projected steps per contact update (step rules only), >= 1
+    // Predicted checks: besides every check_every sweeps, the error is evaluated after a
+    // sweep whose prediction kappa * ||(W_aa dr_a)_a|| / scale reaches the tolerance
+    // (dr_a: the sweep's change of r_a; scale and kappa = err / estimate from the last
+    // evaluation, made after the first sweep, whenever the estimate has fallen a decade,
+    // and after 25 % more sweeps than the last: overshoot <= 25 % or check_every sweeps).
+    // The prediction only decides when to evaluate; convergence is always
+    // the error of formulation.md §4. Lets check_every be large without overshooting.
+    bool predict_check = true;
   } nsgs;
 
   // fb-newton: semismooth Newton on the Fischer-Burmeister function (solvers/fb_newton.cpp).

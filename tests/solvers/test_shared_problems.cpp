@@ -151,3 +151,33 @@ TEST_CASE("nsgs step rules: the normal-compliance step fails honestly on the 2D 
   CHECK(std::isfinite(report.error));
   CHECK(independent_error(file, s) == Approx(report.error).epsilon(1e-6));
 }
+
+// nsgs.predict_check: with check_every = 1000 the error is still evaluated where the
+// sweeps' estimate predicts convergence, so nsgs stops at or near where a check after
+// every sweep stops, with far fewer evaluations.
+TEST_CASE("nsgs predicted checks stop near the first converged sweep with few evaluations", "[shared][nsgs]") {
+  const std::string name = GENERATE(from_range(test::shared_problem_files()));
+  INFO(name);
+  const FclibFile file = read_fclib(test::shared_problem(name));
+  auto solver = find_solver("nsgs")->make();
+  SolverOptions every;
+  every.tolerance = 1e-6;
+  every.max_iterations = 20000;
+  every.check_every = 1;
+  every.nsgs.predict_check = false;
+  Solution s1, s2;
+  const SolverReport reference = solve_file(file, *solver, every, s1);
+  REQUIRE(reference.converged());
+  SolverOptions predicted = every;
+  predicted.check_every = 1000;
+  predicted.nsgs.predict_check = true;
+  const SolverReport report = solve_file(file, *solver, predicted, s2);
+  CHECK(report.converged());
+  CHECK(independent_error(file, s2) <= 1e-6 * (1 + 1e-9));
+  CHECK(report.iterations >= reference.iterations);
+  // At worst 25 % more sweeps (the evaluation spacing when the estimate misleads).
+  CHECK(report.iterations <= reference.iterations + std::max(10, reference.iterations / 4));
+  WARN(name << ": " << reference.iterations << " sweeps with a check after each; " << report.iterations
+            << " sweeps and " << report.history.size() << " evaluations with predicted checks");
+  if (reference.iterations > 50) CHECK(report.history.size() <= reference.history.size() / 3);
+}
