@@ -186,7 +186,9 @@ TEST_CASE("drop: a tiny pile settles in the box, without overlaps, and the walls
   // Friction 0.5 with the walls (the default): the walls together carry it.
   {
     const std::string out = tmp.file("default");
-    const auto r = run_command(tiny_drop(out, plots ? "" : "--no-plot"));
+    // Solver tolerance 1e-6: each particle's balance is limited by it (measured: the
+    // worst particle is 4 % off at the default 1e-5, 0.25 % at 1e-6, 0.02 % at 1e-7).
+    const auto r = run_command(tiny_drop(out, plots ? "--tol 1e-6" : "--tol 1e-6 --no-plot"));
     INFO(r.output);
     REQUIRE(r.exit_code == 0);
     const Snapshot initial = read_snapshot(out + "/snapshots/step_000000.h5");
@@ -201,7 +203,7 @@ TEST_CASE("drop: a tiny pile settles in the box, without overlaps, and the walls
     last.simulation.contact_forces(forces);
     const double carried = -(forces.fy[box.floor] + forces.fy[box.left] + forces.fy[box.right]);
     CHECK(carried == Approx(pile.weight).epsilon(0.02));
-    // The contacts hold every particle up against its own weight (at rest; measured 0.3 %).
+    // The contacts hold every particle up against its own weight (at rest).
     for (int k = 0; k < box.floor; ++k) CHECK(forces.fy[k] == Approx(b.mass[k] * kGravity).epsilon(0.03));
     if (plots) {
       CHECK(fs::exists(fs::path(out) / "packing.png"));
