@@ -67,4 +67,12 @@ int Bodies::add_wall(double x0, double y0, double x1, double y1, double thicknes
   return k;
 }
 
+double kinetic_energy(const Bodies& b) {
+  double e = 0.0;
+  for (int k = 0; k < b.size(); ++k)
+    if (b.shape[k] != ShapeKind::wall)
+      e += 0.5 * b.mass[k] * (b.vx[k] * b.vx[k] + b.vy[k] * b.vy[k]) + 0.5 * b.inertia[k] * b.omega[k] * b.omega[k];
+  return e;
+}
+
 }  // namespace nscd

@@ -64,4 +64,7 @@ struct MassProperties {
 };
 MassProperties shape_mass_properties(double cap_radius, double half_length);
 
+// Kinetic energy (J) of the bodies other than walls: sum of m |v|^2 / 2 + I omega^2 / 2.
+double kinetic_energy(const Bodies& bodies);
+
 }  // namespace nscd

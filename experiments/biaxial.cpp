@@ -157,14 +157,6 @@ double mean_particle_mass(const Bodies& b) {
   return n ? m / n : 0.0;
 }
 
-double kinetic_energy(const Bodies& b) {
-  double e = 0.0;
-  for (int k = 0; k < b.size(); ++k)
-    if (b.shape[k] != ShapeKind::wall)
-      e += 0.5 * b.mass[k] * (b.vx[k] * b.vx[k] + b.vy[k] * b.vy[k]) + 0.5 * b.inertia[k] * b.omega[k] * b.omega[k];
-  return e;
-}
-
 }  // namespace
 
 // Deposition, RCR inscription, and the four walls around the pile (paper II.C).

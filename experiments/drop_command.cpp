@@ -38,14 +38,6 @@ std::string exact(double v) {
   return buf;
 }
 
-double kinetic_energy(const Bodies& b) {
-  double e = 0.0;
-  for (int k = 0; k < b.size(); ++k)
-    if (b.shape[k] != ShapeKind::wall)
-      e += 0.5 * b.mass[k] * (b.vx[k] * b.vx[k] + b.vy[k] * b.vy[k]) + 0.5 * b.inertia[k] * b.omega[k] * b.omega[k];
-  return e;
-}
-
 }  // namespace
 
 DropScene build_drop_scene(const DropParameters& p) {
@@ -110,7 +102,7 @@ StepOptions drop_step_options(const DropParameters& p) {
   o.solver = p.solver;
   o.solver_options.tolerance = p.tolerance;
   o.solver_options.max_iterations = p.max_iterations;
-  o.solver_options.check_every = 5;      // as the biaxial driver: the error check costs a W r product
+  o.solver_options.check_every = 25;     // as the biaxial driver: at least every 25 sweeps, and where nsgs predicts convergence
   o.solver_options.nsgs.skip_after = 3;  // LMGC90-style skipping of contacts whose impulse stays 0
   o.friction.set(0, 0, p.mu);
   o.friction.set(0, 1, p.wall_mu);

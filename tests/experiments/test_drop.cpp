@@ -85,14 +85,6 @@ double max_overlap(const Bodies& b) {
   return overlap;
 }
 
-double kinetic_energy(const Bodies& b) {
-  double e = 0.0;
-  for (int k = 0; k < b.size(); ++k)
-    if (b.shape[k] != ShapeKind::wall)
-      e += 0.5 * b.mass[k] * (b.vx[k] * b.vx[k] + b.vy[k] * b.vy[k]) + 0.5 * b.inertia[k] * b.omega[k] * b.omega[k];
-  return e;
-}
-
 struct Pile {
   double weight = 0.0;     // N
   double potential = 0.0;  // initial m g y summed (J)
