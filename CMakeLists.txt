@@ -14,6 +14,8 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(NSCD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(NSCD_BUILD_TESTS "Build the Catch2 test suite" ON)
+# libFuzzer target on the FCLIB reader (tests/fuzz; scripts/fuzz builds and runs it).
+option(NSCD_FUZZ "Build the libFuzzer target fuzz_fclib_reader (clang only)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(NscdDependencies)
@@ -25,6 +27,16 @@ if(NSCD_SANITIZE)
   target_compile_options(nscd_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   target_link_options(nscd_warnings INTERFACE -fsanitize=address,undefined)
 endif()
+if(NSCD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "nscd: NSCD_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++-14), not ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  # Every target of ours gets libFuzzer's coverage instrumentation (not its main)
+  # and the sanitizers; UB stops the run. Only the fuzz target links libFuzzer.
+  target_compile_options(nscd_warnings INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+                         -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  target_link_options(nscd_warnings INTERFACE -fsanitize=address,undefined)
+endif()
 
 add_subdirectory(formulation)
 add_subdirectory(solvers)
@@ -34,4 +46,7 @@ add_subdirectory(experiments)
 if(NSCD_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(NSCD_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

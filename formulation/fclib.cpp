@@ -2,8 +2,12 @@
 //
 // Layout and conventions: fclib.hpp and ../shared/problems/README.md. Every
 // failure throws FclibError("PATH: OBJECT: what is wrong"). Sizes are checked
-// against each other and against the lengths of the datasets before anything
-// is allocated, so corrupt headers cannot cause huge allocations.
+// against each other and against the lengths of the datasets, and those lengths
+// and the widths of the numbers against the size of the file, before anything
+// is allocated, so corrupt headers cannot make this code allocate huge amounts
+// (libhdf5's own failures on corrupt files: tests/fuzz/libhdf5/README.md). Files and
+// in-memory file images go through the same checks (read_open_file).
+// tests/fuzz/fuzz_fclib_reader.cpp fuzzes all of it (scripts/fuzz).
 
 #include "formulation/fclib.hpp"
 
@@ -16,6 +20,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
@@ -31,6 +36,16 @@ namespace {
 
 // Sizes, counts and lengths above this are treated as corrupt data.
 constexpr long long size_limit = 1'000'000'000;
+
+// Nor can a dataset hold more elements (or a string more bytes) than this many per
+// byte of the whole file: even deflate-compressed data stays below 1032 to 1. Only a
+// dataset without stored data (all fill values) could declare more, and a length
+// that large is a corrupt header: refused before anything is allocated.
+constexpr long long elements_per_file_byte = 1032;
+
+// Numbers in the file are 1 to 16 bytes wide (a wider type is a corrupt header,
+// and HDF5 would allocate conversion buffers of that width).
+constexpr std::size_t element_size_limit = 16;
 
 // Numbers in messages; doubles with all their digits.
 std::string number(long long value) { return std::to_string(value); }
@@ -164,7 +179,12 @@ enum class Length { exactly, at_least };
 // Reads the datasets of one open file, checking types, ranks and lengths.
 class Reader {
  public:
-  Reader(const Context& ctx, hid_t file) : ctx_(ctx), file_(file) {}
+  Reader(const Context& ctx, hid_t file) : ctx_(ctx), file_(file) {
+    hsize_t bytes = 0;
+    if (H5Fget_filesize(file, &bytes) < 0) ctx.fail_hdf5("cannot read the size of the file");
+    length_limit_ = std::min<long long>(size_limit, elements_per_file_byte *
+                                                        static_cast<long long>(bytes));
+  }
 
   const Context& context() const { return ctx_; }
 
@@ -278,14 +298,19 @@ class Reader {
           H5Tset_cset(memory_type.get(), H5Tget_cset(type.get())) < 0)
         ctx_.fail_hdf5(path, "cannot make a string type");
       char* text = nullptr;
-      if (H5Dread(dataset.get(), memory_type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, &text) < 0)
-        ctx_.fail_hdf5(path, "cannot read the string");
+      if (H5Dread(dataset.get(), memory_type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, &text) < 0) {
+        // A failed read may have allocated the string: free it (after taking the reason).
+        const std::string reason = hdf5_error_message();
+        reclaim_variable_length(memory_type.get(), space.get(), &text);
+        ctx_.fail(path, reason.empty() ? "cannot read the string"
+                                       : "cannot read the string (HDF5: " + reason + ")");
+      }
       std::string result = text != nullptr ? text : "";
       reclaim_variable_length(memory_type.get(), space.get(), &text);
       return result;
     }
     const std::size_t size = H5Tget_size(type.get());
-    if (size == 0 || size > static_cast<std::size_t>(size_limit))
+    if (size == 0 || size > static_cast<std::size_t>(length_limit_))
       ctx_.fail(path, "string size " + number(static_cast<long long>(size)) + " is not sensible");
     std::string buffer(size, '\0');
     if (H5Dread(dataset.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buffer.data()) < 0)
@@ -313,6 +338,10 @@ class Reader {
     if (H5Tget_class(type.get()) != expected)
       ctx_.fail(path, expected == H5T_INTEGER ? "not an integer dataset"
                                               : "not a floating-point dataset");
+    const std::size_t element_size = H5Tget_size(type.get());
+    if (element_size == 0 || element_size > element_size_limit)
+      ctx_.fail(path, "numbers of " + number(static_cast<long long>(element_size)) +
+                          " bytes are not supported");
     const int rank = H5Sget_simple_extent_ndims(space.get());
     if (rank < 0) ctx_.fail_hdf5(path, "cannot read the dataset's shape");
     if (rank > 1)
@@ -322,11 +351,15 @@ class Reader {
     if (count > size_limit)
       ctx_.fail(path, "length " + number(static_cast<long long>(count)) + " exceeds the limit " +
                           number(size_limit));
+    if (count > length_limit_)
+      ctx_.fail(path, "length " + number(static_cast<long long>(count)) +
+                          " is impossible in a file of this size (corrupt header)");
     return count;
   }
 
   const Context& ctx_;
   hid_t file_;
+  long long length_limit_ = size_limit;  // for this file: see elements_per_file_byte
 };
 
 // The sizes of a sparse matrix group, read before its arrays.
@@ -545,24 +578,33 @@ std::vector<Solution> read_guesses(const Reader& reader, SolutionSizes sizes) {
   return guesses;
 }
 
-// Whether the file carries the HDF5 signature at offset 0 or at a user-block
+// The eight bytes every HDF5 file starts with, at offset 0 or at a user-block
 // offset (512, 1024, 2048, ...).
-bool has_hdf5_signature(const std::string& path) {
-  static constexpr std::array<char, 8> signature = {'\x89', 'H',  'D',    'F',
-                                                    '\r',   '\n', '\x1a', '\n'};
+constexpr std::array<char, 8> hdf5_signature = {'\x89', 'H', 'D', 'F', '\r', '\n', '\x1a', '\n'};
+
+// Whether bytes of the given size carry the HDF5 signature; read_at(offset, out)
+// copies the eight bytes at offset into out (false when it cannot).
+template <class ReadAt>
+bool has_hdf5_signature(std::uintmax_t size, ReadAt read_at) {
+  for (std::uintmax_t offset = 0; offset + hdf5_signature.size() <= size;
+       offset = offset == 0 ? 512 : 2 * offset) {
+    std::array<char, 8> bytes{};
+    if (!read_at(offset, bytes)) return false;
+    if (bytes == hdf5_signature) return true;
+  }
+  return false;
+}
+
+// Whether the file at path carries the HDF5 signature.
+bool file_has_hdf5_signature(const std::string& path) {
   std::ifstream stream(path, std::ios::binary);
   std::error_code error;
   const auto size = std::filesystem::file_size(path, error);
   if (!stream || error) return false;
-  for (std::uintmax_t offset = 0; offset + signature.size() <= size;
-       offset = offset == 0 ? 512 : 2 * offset) {
-    std::array<char, 8> bytes{};
-    if (!stream.seekg(static_cast<std::streamoff>(offset)) ||
-        !stream.read(bytes.data(), bytes.size()))
-      return false;
-    if (bytes == signature) return true;
-  }
-  return false;
+  return has_hdf5_signature(size, [&](std::uintmax_t offset, std::array<char, 8>& bytes) {
+    return static_cast<bool>(stream.seekg(static_cast<std::streamoff>(offset))) &&
+           static_cast<bool>(stream.read(bytes.data(), bytes.size()));
+  });
 }
 
 // Opens an existing regular file read-only as HDF5.
@@ -572,10 +614,64 @@ Handle open_for_reading(const Context& ctx, const std::string& path) {
   if (!std::filesystem::is_regular_file(path, error)) ctx.fail("not a regular file");
   Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (!file.valid()) {
-    if (!has_hdf5_signature(path)) ctx.fail("not an HDF5 file (no HDF5 signature)");
+    if (!file_has_hdf5_signature(path)) ctx.fail("not an HDF5 file (no HDF5 signature)");
     ctx.fail_hdf5("cannot open the HDF5 file (truncated or corrupt?)");
   }
   return file;
+}
+
+// Opens the bytes of a whole HDF5 file, held in memory, read-only: the core
+// (in-memory) driver with a copy of the bytes as its file image and no backing
+// file. HDF5 wants a file name even then, and refuses one that exists: names
+// under /dev/null, which can never exist.
+Handle open_image_for_reading(const Context& ctx, const void* data, std::size_t size) {
+  const auto* bytes = static_cast<const char*>(data);
+  const bool signature =
+      size > 0 && has_hdf5_signature(size, [&](std::uintmax_t offset, std::array<char, 8>& out) {
+        std::memcpy(out.data(), bytes + offset, out.size());
+        return true;
+      });
+  if (!signature) ctx.fail("not an HDF5 file (no HDF5 signature)");
+  const Handle access(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  if (!access.valid() || H5Pset_fapl_core(access.get(), 64 * 1024, 0) < 0 ||
+      H5Pset_file_image(access.get(), const_cast<void*>(data), size) < 0)
+    ctx.fail_hdf5("cannot set up the in-memory HDF5 driver");
+  // A new name for each image: HDF5 never mistakes it for a file it still holds open.
+  static std::atomic<unsigned long long> images{0};
+  const std::string name = "/dev/null/nscd-fclib-memory-image-" + std::to_string(++images);
+  Handle file(H5Fopen(name.c_str(), H5F_ACC_RDONLY, access.get()), H5Fclose);
+  if (!file.valid()) ctx.fail_hdf5("cannot open the HDF5 file (truncated or corrupt?)");
+  return file;
+}
+
+// Rejects rolling-friction files and files with both or neither problem group,
+// then reads the problem, /solution and /guesses with all checks above.
+FclibFile read_open_file(const Context& ctx, hid_t file) {
+  const Reader reader(ctx, file);
+
+  for (const std::string& name : reader.root_names())
+    if (name.find("rolling") != std::string::npos)
+      ctx.fail("/" + name, "rolling friction is not supported");
+  const bool local = reader.exists("/fclib_local");
+  const bool global = reader.exists("/fclib_global");
+  if (local && global) ctx.fail("both /fclib_local and /fclib_global are present");
+  if (!local && !global)
+    ctx.fail("neither /fclib_local nor /fclib_global found (not an FCLIB problem)");
+
+  FclibFile result;
+  SolutionSizes sizes;
+  if (local) {
+    result.kind = FclibKind::local;
+    result.local = read_local(reader);
+    sizes = {result.local.size(), false, 0};
+  } else {
+    result.kind = FclibKind::global;
+    result.global = read_global(reader);
+    sizes = {result.global.size(), true, result.global.dofs()};
+  }
+  if (reader.exists("/solution")) result.solution = read_solution(reader, "/solution", sizes);
+  if (reader.exists("/guesses")) result.guesses = read_guesses(reader, sizes);
+  return result;
 }
 
 // ------------------------------------------------------------------------- writing
@@ -848,37 +944,18 @@ class TemporaryFile {
 
 }  // namespace
 
-// Rejects rolling-friction files and files with both or neither problem group,
-// then reads the problem, /solution and /guesses with all checks above.
 FclibFile read_fclib(const std::string& path) {
   const Context ctx(path);
   const QuietHdf5Errors quiet;
   const Handle file = open_for_reading(ctx, path);
-  const Reader reader(ctx, file.get());
+  return read_open_file(ctx, file.get());
+}
 
-  for (const std::string& name : reader.root_names())
-    if (name.find("rolling") != std::string::npos)
-      ctx.fail("/" + name, "rolling friction is not supported");
-  const bool local = reader.exists("/fclib_local");
-  const bool global = reader.exists("/fclib_global");
-  if (local && global) ctx.fail("both /fclib_local and /fclib_global are present");
-  if (!local && !global)
-    ctx.fail("neither /fclib_local nor /fclib_global found (not an FCLIB problem)");
-
-  FclibFile result;
-  SolutionSizes sizes;
-  if (local) {
-    result.kind = FclibKind::local;
-    result.local = read_local(reader);
-    sizes = {result.local.size(), false, 0};
-  } else {
-    result.kind = FclibKind::global;
-    result.global = read_global(reader);
-    sizes = {result.global.size(), true, result.global.dofs()};
-  }
-  if (reader.exists("/solution")) result.solution = read_solution(reader, "/solution", sizes);
-  if (reader.exists("/guesses")) result.guesses = read_guesses(reader, sizes);
-  return result;
+FclibFile read_fclib_image(const void* data, std::size_t size, const std::string& name) {
+  const Context ctx(name);
+  const QuietHdf5Errors quiet;
+  const Handle file = open_image_for_reading(ctx, data, size);
+  return read_open_file(ctx, file.get());
 }
 
 // Checks the problem, writes it to a temporary file beside path, then renames it onto path.

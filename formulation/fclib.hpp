@@ -15,6 +15,7 @@
 
 #include "formulation/problem.hpp"
 
+#include <cstddef>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -45,6 +46,12 @@ struct FclibFile {
 
 // Reads a whole file. Throws FclibError("PATH: what is wrong").
 FclibFile read_fclib(const std::string& path);
+
+// Reads the bytes of a whole FCLIB file held in memory (an HDF5 file image, e.g.
+// the contents of a file read into a buffer), with exactly the checks of
+// read_fclib(path); the bytes are copied. Throws FclibError("NAME: what is wrong").
+FclibFile read_fclib_image(const void* data, std::size_t size,
+                           const std::string& name = "<memory image>");
 
 // Writes a file (atomically: a temporary file in the same folder, then rename).
 // Throws FclibError on failure, leaving no partial file behind.

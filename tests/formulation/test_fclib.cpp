@@ -11,6 +11,7 @@
 #include <hdf5.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -151,6 +152,13 @@ class FileMutation {
     replace(path, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, values.data(), values.size());
   }
 
+  // Replaces (or adds) a 1-D float64 dataset of count elements that are never
+  // written: no storage is allocated, the file stays small, reads give fill values.
+  void replace_with_unwritten(const std::string& path, hsize_t count,
+                              hid_t file_type = H5T_IEEE_F64LE) {
+    replace(path, file_type, H5T_NATIVE_DOUBLE, nullptr, 0, count);
+  }
+
   // Replaces a dataset by a scalar variable-length string.
   void replace_with_variable_string(const std::string& path, const std::string& text) {
     remove(path);
@@ -181,11 +189,12 @@ class FileMutation {
     H5Dclose(dataset);
   }
 
-  // Creates the dataset, removing an existing one first.
+  // Creates the dataset, removing an existing one first; length: its declared
+  // length when larger than count (the rest is never written).
   void replace(const std::string& path, hid_t file_type, hid_t memory_type, const void* values,
-               std::size_t count) {
+               std::size_t count, hsize_t declared = 0) {
     if (H5Lexists(file_, path.c_str(), H5P_DEFAULT) > 0) remove(path);
-    const hsize_t length = count;
+    const hsize_t length = std::max<hsize_t>(count, declared);
     const hid_t space = H5Screate_simple(1, &length, nullptr);
     const hid_t dataset =
         H5Dcreate2(file_, path.c_str(), file_type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
@@ -608,6 +617,27 @@ TEST_CASE("malformed files are rejected with the path and a precise reason", "[f
       {"W/i stored as floating point", csc,
        [](FileMutation& m) { m.replace_doubles("/fclib_local/W/i", std::vector<double>(16, 0.0)); },
        "/fclib_local/W/i: not an integer dataset"},
+      {"integers 32 bytes wide", csc,
+       [](FileMutation& m) {
+         const hid_t wide = H5Tcopy(H5T_STD_I64LE);
+         REQUIRE(H5Tset_size(wide, 32) >= 0);
+         m.replace_integers("/fclib_local/W/nz", {-1}, wide);
+         H5Tclose(wide);
+       },
+       "/fclib_local/W/nz: numbers of 32 bytes are not supported"},
+      {"huge lengths declared by datasets without data", csc,
+       [](FileMutation& m) {
+         // 2e7 contacts, all zero: a consistent problem of 640 MB from a 13 kB file.
+         m.set_integer("/fclib_local/W/m", 0, 40'000'000);
+         m.set_integer("/fclib_local/W/n", 0, 40'000'000);
+         m.set_integer("/fclib_local/W/nzmax", 0, 0);
+         m.replace_with_unwritten("/fclib_local/W/p", 40'000'001, H5T_STD_I32LE);
+         m.remove("/solution");
+         m.remove("/guesses");
+         m.replace_with_unwritten("/fclib_local/vectors/q", 40'000'000);
+         m.replace_with_unwritten("/fclib_local/vectors/mu", 20'000'000);
+       },
+       "/fclib_local/vectors/mu: length 20000000 is impossible in a file of this size"},
       {"mu stored as integers", csc,
        [](FileMutation& m) {
          m.replace_integers("/fclib_local/vectors/mu", {0, 0});
@@ -688,6 +718,44 @@ TEST_CASE("malformed files are rejected with the path and a precise reason", "[f
   void* data = nullptr;
   H5Eget_auto2(H5E_DEFAULT, &handler, &data);
   CHECK(handler != nullptr);
+}
+
+TEST_CASE("a file image in memory reads like the file, with the same checks", "[fclib]") {
+  const auto bytes_of = [](const std::string& path) {
+    std::ifstream stream(path, std::ios::binary);
+    return std::string{std::istreambuf_iterator<char>(stream), std::istreambuf_iterator<char>()};
+  };
+  for (const std::string& name : {slider_crank, box_stacks}) {
+    INFO(name);
+    const std::string bytes = bytes_of(nscd::test::shared_problem(name));
+    require_same_file(read_shared(name), nscd::read_fclib_image(bytes.data(), bytes.size()));
+    // The image is copied: the buffer may go away (twice from the same bytes works).
+    require_same_file(read_shared(name), nscd::read_fclib_image(bytes.data(), bytes.size()));
+  }
+
+  const TemporaryDirectory directory;
+  StderrCapture stderr_capture(directory.file("stderr.txt"));
+  const std::string csc = directory.file("good.hdf5");
+  nscd::write_fclib(csc, read_shared(slider_crank));
+  const std::string good = bytes_of(csc);
+  {
+    FileMutation(csc).set_integer("/fclib_local/W/i", 3, 1401);
+  }
+  const std::string bad_index = bytes_of(csc);
+  const std::string text = "this is not an HDF5 file\n";
+  for (const auto& [bytes, expected] :
+       {std::pair{bad_index, std::string("<memory image>: /fclib_local/W/i: row index 1401")},
+        std::pair{good.substr(0, good.size() / 2),
+                  std::string("<memory image>: cannot open the HDF5 file")},
+        std::pair{text, std::string("<memory image>: not an HDF5 file (no HDF5 signature)")},
+        std::pair{std::string(), std::string("<memory image>: not an HDF5 file")}}) {
+    CHECK_THROWS_AS(nscd::read_fclib_image(bytes.data(), bytes.size()), FclibError);
+    CHECK_THROWS_WITH(nscd::read_fclib_image(bytes.data(), bytes.size()),
+                      Contains(expected) && !Contains("\n"));
+  }
+  CHECK_THROWS_WITH(nscd::read_fclib_image(text.data(), text.size(), "upload.h5"),
+                    Contains("upload.h5: not an HDF5 file"));
+  CHECK(stderr_capture.text().empty());
 }
 
 TEST_CASE("files that are not FCLIB problems are rejected", "[fclib]") {
