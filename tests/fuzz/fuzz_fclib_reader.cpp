@@ -158,12 +158,16 @@ bool same_file(const FclibFile& a, const FclibFile& b) {
   return true;
 }
 
-// A folder of this process for the files of the round trips (in memory when /dev/shm exists).
+// A folder of this process for the files of the round trips: under $NSCD_FUZZ_SCRATCH
+// (scripts/fuzz sets it and removes it afterwards, crashed processes' folders
+// included), else /dev/shm (in memory) or the temporary folder.
 const fs::path& scratch() {
   static const fs::path folder = [] {
     std::error_code error;
-    const fs::path base = fs::is_directory("/dev/shm", error) ? fs::path("/dev/shm")
-                                                              : fs::temp_directory_path();
+    const char* chosen = std::getenv("NSCD_FUZZ_SCRATCH");
+    const fs::path base = chosen != nullptr && *chosen != '\0' ? fs::path(chosen)
+                          : fs::is_directory("/dev/shm", error) ? fs::path("/dev/shm")
+                                                                : fs::temp_directory_path();
     fs::path path = base / ("nscd-fuzz-fclib-" + std::to_string(::getpid()));
     fs::create_directories(path);
     std::atexit([] { std::error_code ignored; fs::remove_all(scratch(), ignored); });
