@@ -161,7 +161,11 @@ int bench_command(int argc, char** argv) {
 
   // Read everything first: a bad file stops the bench before anything is written.
   std::vector<std::pair<std::string, FclibFile>> problems;
-  for (const auto& path : args.positional()) problems.emplace_back(fs::path(path).stem().string(), read_fclib(path));
+  for (const auto& path : args.positional()) {
+    FclibFile file;
+    cli::guard_hdf5_read(path, [&] { file = read_fclib(path); });
+    problems.emplace_back(fs::path(path).stem().string(), std::move(file));
+  }
 
   fs::create_directories(out / "history");
   std::vector<BenchRow> rows;

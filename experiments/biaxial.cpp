@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <random>
 #include <sstream>
 
@@ -307,7 +308,9 @@ BiaxialResult run_biaxial(const BiaxialParameters& p, const std::string& folder,
     sim->dump_step((dir / "dumps" / ("step_" + std::to_string(n) + ".hdf5")).string());
   };
   if (resume) {
-    Snapshot snap = read_snapshot(checkpoint.string());
+    std::optional<Snapshot> read;
+    cli::guard_hdf5_read(checkpoint.string(), [&] { read.emplace(read_snapshot(checkpoint.string())); });
+    Snapshot& snap = *read;
     state = from_metadata(snap.metadata, checkpoint.string());
     sim = std::make_unique<Simulation>(std::move(snap.simulation));
     series.read((dir / "series.csv").string());

@@ -1,5 +1,6 @@
 #include "experiments/cli.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -7,7 +8,10 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <csignal>
 #include <unistd.h>
+
+#include <vector>
 
 namespace nscd::cli {
 
@@ -206,6 +210,73 @@ JsonLine& JsonLine::add(const std::string& k, bool value) {
   key(k);
   body_ += value ? "true" : "false";
   return *this;
+}
+
+// ------------------------------------------------------------ guard_hdf5_read
+namespace {
+
+// The message the handlers print: prepared before the read (async-signal-safe use only:
+// write(2) and _exit(2) in the handler).
+char g_guard_crash[1024];
+char g_guard_timeout[1024];
+std::size_t g_guard_crash_length = 0, g_guard_timeout_length = 0;
+
+extern "C" void guard_crash_handler(int) {
+  if (write(STDERR_FILENO, g_guard_crash, g_guard_crash_length) < 0) {}
+  _exit(2);
+}
+extern "C" void guard_timeout_handler(int) {
+  if (write(STDERR_FILENO, g_guard_timeout, g_guard_timeout_length) < 0) {}
+  _exit(2);
+}
+
+std::size_t prepare(char* buffer, std::size_t size, const std::string& text) {
+  const std::size_t n = std::min(text.size(), size - 1);
+  std::memcpy(buffer, text.data(), n);
+  buffer[n] = '\0';
+  return n;
+}
+
+}  // namespace
+
+void guard_hdf5_read(const std::string& path, const std::function<void()>& read, unsigned timeout_seconds) {
+  g_guard_crash_length = prepare(g_guard_crash, sizeof g_guard_crash,
+                                 "nscd: " + path + ": libhdf5 failed reading this file (it crashed: corrupt HDF5 structures)\n");
+  g_guard_timeout_length =
+      prepare(g_guard_timeout, sizeof g_guard_timeout,
+              "nscd: " + path + ": libhdf5 failed reading this file (no answer in " + std::to_string(timeout_seconds) +
+                  " s: corrupt HDF5 structures)\n");
+  // An alternate stack, so that a fault from a stack overflow still reaches the handler.
+  static std::vector<char> alternate(1 << 16);
+  stack_t stack{};
+  stack.ss_sp = alternate.data();
+  stack.ss_size = alternate.size();
+  stack_t old_stack{};
+  sigaltstack(&stack, &old_stack);
+  struct sigaction crash{}, timeout{}, old[5];
+  crash.sa_handler = guard_crash_handler;
+  crash.sa_flags = SA_ONSTACK | SA_RESETHAND;
+  sigemptyset(&crash.sa_mask);
+  timeout.sa_handler = guard_timeout_handler;
+  timeout.sa_flags = SA_ONSTACK | SA_RESETHAND;
+  sigemptyset(&timeout.sa_mask);
+  const int crash_signals[4] = {SIGSEGV, SIGBUS, SIGFPE, SIGILL};
+  for (int k = 0; k < 4; ++k) sigaction(crash_signals[k], &crash, &old[k]);
+  sigaction(SIGALRM, &timeout, &old[4]);
+  const unsigned old_alarm = alarm(timeout_seconds);
+  auto restore = [&] {
+    alarm(old_alarm);
+    for (int k = 0; k < 4; ++k) sigaction(crash_signals[k], &old[k], nullptr);
+    sigaction(SIGALRM, &old[4], nullptr);
+    sigaltstack(&old_stack, nullptr);
+  };
+  try {
+    read();
+  } catch (...) {
+    restore();
+    throw;
+  }
+  restore();
 }
 
 }  // namespace nscd::cli

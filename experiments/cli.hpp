@@ -6,6 +6,7 @@
 
 #include "solvers/report.hpp"
 
+#include <functional>
 #include <map>
 #include <optional>
 #include <stdexcept>
@@ -62,6 +63,15 @@ void check_output_folder(const std::string& path, const std::string& option);
 
 // A solver's history as CSV: iteration,seconds,error (the `--history` and bench files).
 std::string history_csv(const SolverReport& report);
+
+// Runs `read` (a file reader built on libhdf5) with a guard for the inputs on which
+// libhdf5 1.10 itself crashes or hangs (found by fuzzing: tests/fuzz/libhdf5/): a
+// SIGSEGV, SIGBUS, SIGFPE or SIGILL during the read, or a read longer than
+// `timeout_seconds`, prints "nscd: PATH: libhdf5 failed reading this file (...)" on
+// one line and exits with code 2, instead of a core dump or a hang. The process-wide
+// handlers and the alarm are restored afterwards. For the CLI's edges only: a library
+// never installs signal handlers.
+void guard_hdf5_read(const std::string& path, const std::function<void()>& read, unsigned timeout_seconds = 120);
 
 // Minimal JSON object writer for one-line reports.
 class JsonLine {

@@ -82,7 +82,8 @@ int solve_command(int argc, char** argv) {
   if (args.has("out")) cli::check_writable(args.text("out", ""), "out");
   if (args.has("history")) cli::check_writable(args.text("history", ""), "history");
 
-  FclibFile file = read_fclib(path);  // throws FclibError (exit 2)
+  FclibFile file;
+  cli::guard_hdf5_read(path, [&] { file = read_fclib(path); });  // throws FclibError (exit 2)
   if (args.has("guess")) {
     const int k = args.integer("guess", 1, 1);
     if (k > static_cast<int>(file.guesses.size()))

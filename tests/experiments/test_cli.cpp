@@ -119,3 +119,24 @@ TEST_CASE("nscd stress: no backend returns non-finite values or claims an unreac
   auto bad = run_command(nscd_binary() + " stress --tol -1");
   CHECK(bad.exit_code == 2);
 }
+
+// Files on which libhdf5 1.10 itself crashes (found by scripts/fuzz, kept in
+// tests/fuzz/libhdf5/): nscd solve and nscd bench still answer with one line naming the
+// file and exit code 2 (experiments/cli.hpp, guard_hdf5_read), never a core dump.
+TEST_CASE("nscd solve and bench: files that crash libhdf5 are one line and exit code 2", "[cli]") {
+  for (const char* name : {"segv-H5G__node_sumup.h5", "segv-H5HL_protect.h5", "segv-H5VM_memcpyvv.h5"}) {
+    const std::string path = source_dir() + "/tests/fuzz/libhdf5/" + name;
+    INFO(path);
+    REQUIRE(std::filesystem::exists(path));
+    const auto solved = run_command(nscd_binary() + " solve " + path);
+    INFO(solved.output);
+    CHECK(solved.exit_code == 2);
+    CHECK_THAT(solved.output, Catch::Matchers::Contains(path) && Catch::Matchers::Contains("libhdf5 failed"));
+    CHECK(std::count(solved.output.begin(), solved.output.end(), '\n') == 1);
+    TempDir tmp;
+    const auto bench = run_command(nscd_binary() + " bench " + path + " --solvers nsgs --out " + tmp.file("bench"));
+    CHECK(bench.exit_code == 2);
+    CHECK_THAT(bench.output, Catch::Matchers::Contains("libhdf5 failed"));
+    CHECK(!std::filesystem::exists(tmp.file("bench")));
+  }
+}
