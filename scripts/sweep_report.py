@@ -365,6 +365,19 @@ def write_csv(path, etas, table):
     return write_text(path, "\n".join(lines) + "\n")
 
 
+def caveat_text(runs, max_eps_q):
+    """What the reader must keep in mind, from what was actually run."""
+    particles = [int(fnum(r["summary"].get("particles"))) for r in runs
+                 if r["summary"] and math.isfinite(fnum(r["summary"].get("particles")))]
+    n = min(particles) if particles else 0
+    text = ("**Packing size**: %d particles per run against the paper's 13000, so values fluctuate "
+            "more than in the paper; read the trends with the spread in mind." % n)
+    if not (max_eps_q >= 0.3):
+        text += (" These runs end at ε_q = %.2f, before the paper's residual state (beyond ε_q = 0.3): "
+                 "the \"residual\" averages are early-shear values." % max_eps_q)
+    return text
+
+
 def sizes_text(runs, etas, table):
     parts = []
     particles = sorted({int(fnum(r["summary"].get("particles"))) for r in runs
@@ -399,9 +412,7 @@ def write_md(path, runs, etas, table, fits, crossings):
              "Paper values: `%s` (line numbers quoted in the script's PAPER dict); the table "
              "of what the paper states: `shared/docs/biaxial-test.md`." % TEX, "",
              "## What was run", "", sizes, "",
-             "**Small packings**: with a few hundred particles and short shear, values fluctuate "
-             "far more than in the paper, and the residual state may not be reached; read the trends "
-             "with the spread in mind.", ""]
+             caveat_text(runs, max_eps_q), ""]
     head = ["quantity"] + ["η = %.2f" % e for e in etas] + ["paper η = 0", "paper η = 0.7",
                                                              "paper's trend", "ours", "matches"]
     lines += ["## Comparison", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
