@@ -118,6 +118,7 @@ KernelResult time_sweeps(const LocalProblem& p, int sweeps, NsgsStepRule rule = 
   o.check_every = sweeps;  // one error evaluation (at the end), excluded below
   o.record_history = true;
   o.nsgs.step_rule = rule;
+  o.nsgs.predict_check = false;  // exactly the sweeps, one evaluation at the end
   Solution s;
   // Warm up caches and pages, then time.
   solver->solve(p, o, s);
