@@ -72,27 +72,23 @@ inline bool contact_local_solve_2d(const double* A, const double* b, double mu, 
   const double tiny = 1e-14 * scale;
   // Sticking: u = 0.
   const double det = a_nn * a_tt - a_nt * a_tn;
-  double best[2] = {0.0, 0.0};
-  double best_residual = std::numeric_limits<double>::infinity();
-  if (std::abs(det) > tiny * scale) {
-    const double rn = (-a_tt * bn + a_nt * bt) / det;
-    const double rt = (a_tn * bn - a_nn * bt) / det;
-    if (rn >= 0.0 && std::abs(rt) <= mu * rn) {
-      r[0] = rn;
-      r[1] = rt;
+  const bool have_stick = std::abs(det) > tiny * scale;
+  double stick[2] = {0.0, 0.0};
+  if (have_stick) {
+    stick[0] = (-a_tt * bn + a_nt * bt) / det;
+    stick[1] = (a_tn * bn - a_nn * bt) / det;
+    if (stick[0] >= 0.0 && std::abs(stick[1]) <= mu * stick[0]) {
+      r[0] = stick[0];
+      r[1] = stick[1];
       return true;
     }
-    // Fallback candidate (round-off at the stick-slip boundary): projected onto K.
-    double cand[2] = {rn, rt};
-    friction_cone_projection<2>(cand, mu);
-    double u[2];
-    local_velocity<2>(A, b, cand, u);
-    best_residual = contact_residual<2>(cand, u, mu);
-    best[0] = cand[0];
-    best[1] = cand[1];
   }
   // Sliding with u_T of sign sigma, r_T = -sigma mu r_N.
-  for (double sigma : {1.0, -1.0}) {
+  const double sigmas[2] = {1.0, -1.0};
+  double slide_rn[2] = {0.0, 0.0};
+  bool have_slide[2] = {false, false};
+  for (int k = 0; k < 2; ++k) {
+    const double sigma = sigmas[k];
     const double den = a_nn - sigma * mu * a_nt;
     if (den <= tiny) continue;
     const double rn = -bn / den;
@@ -102,8 +98,15 @@ inline bool contact_local_solve_2d(const double* A, const double* b, double mu, 
       r[1] = -sigma * mu * rn;
       return true;
     }
-    // Keep it as a fallback candidate.
-    const double cand[2] = {rn, -sigma * mu * rn};
+    have_slide[k] = true;
+    slide_rn[k] = rn;
+  }
+  // No consistent case (round-off at the stick-slip boundary, or a degenerate A): the
+  // candidate of smallest local residual among the sticking one projected onto K, the
+  // two sliding ones and r = 0. Computed only here, off the common path.
+  double best[2] = {0.0, 0.0};
+  double best_residual = std::numeric_limits<double>::infinity();
+  auto consider = [&](const double* cand) {
     double u[2];
     local_velocity<2>(A, b, cand, u);
     const double res = contact_residual<2>(cand, u, mu);
@@ -112,8 +115,16 @@ inline bool contact_local_solve_2d(const double* A, const double* b, double mu, 
       best[0] = cand[0];
       best[1] = cand[1];
     }
+  };
+  if (have_stick) {
+    friction_cone_projection<2>(stick, mu);
+    consider(stick);
   }
-  // Degenerate A: no consistent case. Keep the better of r = 0 and the sliding candidates.
+  for (int k = 0; k < 2; ++k)
+    if (have_slide[k]) {
+      const double cand[2] = {slide_rn[k], -sigmas[k] * mu * slide_rn[k]};
+      consider(cand);
+    }
   const double zero[2] = {0.0, 0.0};
   if (contact_residual<2>(zero, b, mu) < best_residual) {
     best[0] = best[1] = 0.0;
