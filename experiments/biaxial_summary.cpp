@@ -88,6 +88,9 @@ void add_snapshot_quantities(const PackingAnalysis& a, Accumulator& acc) {
             c < static_cast<int>(a.connectivity.P_c.size()) ? a.connectivity.P_c[c] : 0.0);
   acc.add("solid_fraction", a.solid_fraction);
   acc.add("z", a.connectivity.z);
+  // z with each side-side contact counted as its two points (z + z_ss): the grouping of
+  // the issue counts one; the paper's figures may count two (README, the biaxial test).
+  acc.add("z_points", a.connectivity.z + a.types[2].z);
   acc.add("floating_fraction", a.connectivity.floating_fraction);
 }
 
@@ -196,7 +199,7 @@ void write_biaxial_summary(const BiaxialParameters& p, const std::string& folder
         analyze_packing(b, snap.simulation.contacts(), snap.simulation.options().time_step, box_inner_faces(b), ao);
     Accumulator initial;
     add_snapshot_quantities(a, initial);
-    for (const char* key : {"solid_fraction", "z", "floating_fraction", "a_p", "a_c", "k_cc", "k_cs", "k_ss"})
+    for (const char* key : {"solid_fraction", "z", "z_points", "floating_fraction", "a_p", "a_c", "k_cc", "k_cs", "k_ss"})
       put(std::string(key) + ".initial", initial.samples[key].front());
     for (int c = 0; c <= 12; ++c) put("P_c." + std::to_string(c) + ".initial", initial.samples["P_c." + std::to_string(c)].front());
   }

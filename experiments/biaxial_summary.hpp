@@ -14,9 +14,10 @@
 //     snapshots:  a_p, a_c, a_ln, a_lt, a_fn, a_ft, half_sum, a_c_branch, a_ln_branch,
 //                 a_fn_branch, a_ft_branch, half_sum_branch, q_over_p, weak_fraction,
 //                 k_cc, k_cs, k_ss, q_cc_over_p, q_cs_over_p, q_ss_over_p, z_cc, z_cs, z_ss,
-//                 a_c_cc, a_c_cs, a_c_ss (partial anisotropies) (mean/std over the residual
-//                 snapshots); P_c.0 ... P_c.12 (means); *.initial for solid_fraction, z,
-//                 floating_fraction, a_p, a_c, k_cc, k_cs, k_ss, P_c.*
+//                 a_c_cc, a_c_cs, a_c_ss (partial anisotropies), z_points (z with each
+//                 side-side contact counted as two points, z + z_ss) (mean/std over the
+//                 residual snapshots); P_c.0 ... P_c.12 (means); *.initial for
+//                 solid_fraction, z, z_points, floating_fraction, a_p, a_c, k_cc, k_cs, k_ss, P_c.*
 //                 a_p.at_0.10 / 0.20 / 0.30 / 0.40: a_p of the snapshot at that eps_q (absent past
 //                 the run's end)
 //     force pdfs: fn.alpha, fn.beta, ft.alpha, ft.beta: fits of the pooled residual samples of

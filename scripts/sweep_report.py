@@ -42,6 +42,8 @@ NU_STRAINS = ("0.05", "0.10", "0.20", "0.30", "0.40")
 PAPER = {
     "z.initial": ({0.0: 4.0, 0.7: 5.6}, 'l. 672-678: "The initial-state value $z=4$ ... $z$ increases to a plateau value of $\\sim 5.6$"'),
     "z": ({0.0: 3.0, 0.7: 5.0}, 'l. 690-692: "In the residual state ... it grows from $3$ to $5$ with $\\eta$"'),
+    "z_points.initial": ({0.0: 4.0, 0.7: 5.6}, 'l. 672-678 (the same figures, read as counting both points of a side-side contact)'),
+    "z_points": ({0.0: 3.0, 0.7: 5.0}, 'l. 690-692 (the same figures, same reading)'),
     "floating_fraction": ({0.0: 0.17, 0.7: 0.10}, 'l. 660-661: "decreases linearly with $\\eta$ from 17\\% for $\\eta=0$ to 10\\% for $\\eta=0.7$"'),
     "a_c": ({0.0: 0.3, 0.7: 0.7}, 'l. 898: "$a_c$ increases quickly from $0.3$ to $0.7$ with $\\eta$"'),
     "a_c_branch": ({0.7: 0.0}, 'l. 898-899: "after a slight increase, $a_c\'$ declines to nearly $0$ for $\\eta=0.7$"'),
@@ -78,6 +80,8 @@ Q = [
     ("eps_p.end", "−ε_p at the end of the run (dilation)", "", ""),
     ("z.initial", "z initial", "up", "l. 677: z increases to a plateau ~5.6"),
     ("z", "z residual", "up", "l. 692: grows from 3 to 5"),
+    ("z_points.initial", "z initial, side-side counted as 2 points", "up", "l. 677 (if the paper counts the two points of a side-side contact)"),
+    ("z_points", "z residual, side-side counted as 2 points", "up", "l. 692 (same reading)"),
     ("floating_fraction", "floating fraction (residual)", "linear_down", "l. 660: decreases linearly"),
     ("floating_fraction.initial", "floating fraction initial", "", ""),
     ("P_c.peak", "P(c) peak c (residual)", "up", "l. 707: peak slides from c = 3 to c = 5"),
@@ -627,6 +631,8 @@ def make_plots(sweep, runs, etas, table, fits, network_etas, size_note):
         _errorbar(a1, etas, table, "z", color="#d62728", label="residual", ls="-")
         _paper_points(a1, "z.initial", mec="#1f77b4")
         _paper_points(a1, "z", label=False, mec="#d62728")
+        _errorbar(a1, etas, table, "z_points.initial", color="#1f77b4", label="initial, ss as 2 points", ls="--", marker="s")
+        _errorbar(a1, etas, table, "z_points", color="#d62728", label="residual, ss as 2 points", ls="--", marker="s")
         _finish(a1, ylabel="coordination number z  [-]", title="(a) coordination number (floating removed)")
         _errorbar(a2, etas, table, "floating_fraction", color="black", label="residual", ls="-")
         _errorbar(a2, etas, table, "floating_fraction.initial", color="0.55", label="initial", ls=":")
