@@ -55,6 +55,9 @@ TEST_CASE("biaxial end to end on a tiny packing: physical sanity", "[biaxial]") 
     CHECK(s["solid_fraction.mean"] < 0.95);
     CHECK(s["z.mean"] >= 2.0);
     CHECK(s["z.mean"] <= 6.0);
+    // Side-side contacts counted as their two points can only add to z (none for disks).
+    CHECK(s["z_points.initial"] >= s["z.initial"]);
+    if (eta == 0.0) CHECK(s["z_points.initial"] == s["z.initial"]);
     // Contact types add up to 1 (last row of the series: k_cc, k_cs, k_ss are columns 16-18).
     {
       std::ifstream series(out + "/series.csv");
