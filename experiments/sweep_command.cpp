@@ -133,13 +133,14 @@ int sweep_command(int argc, char** argv) {
     }
   const int total = static_cast<int>(pending.size());
   std::map<pid_t, Run> running;
-  int finished = 0, failed = 0;
+  int finished = 0, failed = 0, already = 0;
   const auto start = std::chrono::steady_clock::now();
   std::size_t next = 0;
   auto launch = [&](Run run) {
     if (fs::exists(run.folder / "summary.toml")) {
       std::fprintf(stderr, "[sweep] %s: already finished\n", run.folder.filename().c_str());
       ++finished;
+      ++already;
       return;
     }
     std::vector<std::string> a = {self, "biaxial", "--out", run.folder.string(), "--quiet", "--no-plots"};
@@ -180,7 +181,11 @@ int sweep_command(int argc, char** argv) {
                  ok ? "" : (" see " + (run.folder / "log.txt").string()).c_str());
   }
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::printf("nscd sweep: %d runs (%d failed) in %.0f s; folder %s\n", total, failed, elapsed, out.c_str());
+  if (already > 0)
+    std::printf("nscd sweep: %d runs (%d finished earlier, %d failed), this invocation %.0f s; folder %s\n", total,
+                already, failed, elapsed, out.c_str());
+  else
+    std::printf("nscd sweep: %d runs (%d failed) in %.0f s; folder %s\n", total, failed, elapsed, out.c_str());
   const std::string report =
       "/usr/bin/python3 '" + std::string(NSCD_SOURCE_DIR) + "/scripts/sweep_report.py' '" + out.string() + "'";
   if (std::system(report.c_str()) != 0) {
