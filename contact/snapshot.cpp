@@ -5,6 +5,7 @@
 #include "contact/snapshot.hpp"
 
 #include "formulation/hdf5_support.hpp"
+#include "formulation/temporary_file.hpp"
 
 #include <fcntl.h>
 #include <hdf5.h>
@@ -137,41 +138,6 @@ class Writer {
   hid_t file_;
 };
 
-// A temporary file beside the target (rename is then atomic), removed unless committed.
-class TemporaryFile {
- public:
-  explicit TemporaryFile(const std::string& target) : target_(target) {
-    std::string pattern = target + ".tmp.XXXXXX";
-    const int descriptor = ::mkstemp(pattern.data());
-    if (descriptor < 0)
-      throw SnapshotError(target + ": cannot create the temporary file " + pattern + ": " + std::strerror(errno));
-    name_ = pattern;
-    ::fchmod(descriptor, 0644);
-    ::close(descriptor);
-  }
-  ~TemporaryFile() {
-    if (!name_.empty()) std::remove(name_.c_str());
-  }
-  TemporaryFile(const TemporaryFile&) = delete;
-  TemporaryFile& operator=(const TemporaryFile&) = delete;
-
-  const std::string& name() const { return name_; }
-
-  void commit() {
-    const int descriptor = ::open(name_.c_str(), O_RDONLY);
-    const bool flushed = descriptor >= 0 && ::fsync(descriptor) == 0;
-    const int saved_errno = errno;
-    if (descriptor >= 0) ::close(descriptor);
-    if (!flushed) throw SnapshotError(target_ + ": cannot flush " + name_ + ": " + std::strerror(saved_errno));
-    if (std::rename(name_.c_str(), target_.c_str()) != 0)
-      throw SnapshotError(target_ + ": cannot rename " + name_ + " onto the file: " + std::strerror(errno));
-    name_.clear();
-  }
-
- private:
-  std::string target_;
-  std::string name_;
-};
 
 template <class T, class F>
 std::vector<T> gather(std::size_t count, F&& value_of) {
@@ -520,7 +486,7 @@ Metadata read_metadata(const Reader& in) {
 
 void write_snapshot(const std::string& path, const Simulation& simulation, const Metadata& metadata) {
   const QuietHdf5Errors quiet;
-  TemporaryFile temporary(path);
+  TemporaryFile<SnapshotError> temporary(path);
   Handle file(H5Fcreate(temporary.name().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
   if (!file.valid()) throw SnapshotError(path + ": cannot create the HDF5 file" + hdf5_reason());
   write_contents(Writer(path, file.get()), simulation, metadata);

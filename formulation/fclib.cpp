@@ -12,6 +12,7 @@
 #include "formulation/fclib.hpp"
 
 #include "formulation/hdf5_support.hpp"
+#include "formulation/temporary_file.hpp"
 
 #include <fcntl.h>
 #include <hdf5.h>
@@ -898,49 +899,6 @@ void check_for_writing(const Context& ctx, const FclibFile& file) {
                    file.guesses[index], sizes);
 }
 
-// A temporary file beside the target (same folder, so rename is atomic),
-// removed unless it was moved onto the target.
-class TemporaryFile {
- public:
-  TemporaryFile(const Context& ctx, const std::string& target) : ctx_(ctx), target_(target) {
-    std::string pattern = target + ".tmp.XXXXXX";
-    const int descriptor = ::mkstemp(pattern.data());
-    if (descriptor < 0)
-      ctx_.fail("cannot create the temporary file " + pattern + ": " + std::strerror(errno));
-    name_ = pattern;
-    const bool readable = ::fchmod(descriptor, 0644) == 0;  // mkstemp makes it owner-only
-    const int saved_errno = errno;
-    ::close(descriptor);
-    if (!readable)
-      ctx_.fail("cannot set the permissions of " + name_ + ": " + std::strerror(saved_errno));
-  }
-  ~TemporaryFile() {
-    if (!name_.empty()) std::remove(name_.c_str());
-  }
-  TemporaryFile(const TemporaryFile&) = delete;
-  TemporaryFile& operator=(const TemporaryFile&) = delete;
-
-  const std::string& name() const { return name_; }
-
-  // Flushes the finished file to disk and renames it onto the target.
-  void commit() {
-    const int descriptor = ::open(name_.c_str(), O_RDONLY);
-    if (descriptor < 0 || ::fsync(descriptor) != 0) {
-      const int saved_errno = errno;
-      if (descriptor >= 0) ::close(descriptor);
-      ctx_.fail("cannot flush " + name_ + ": " + std::strerror(saved_errno));
-    }
-    ::close(descriptor);
-    if (std::rename(name_.c_str(), target_.c_str()) != 0)
-      ctx_.fail("cannot rename " + name_ + " onto the file: " + std::strerror(errno));
-    name_.clear();
-  }
-
- private:
-  const Context& ctx_;
-  std::string target_;
-  std::string name_;
-};
 
 }  // namespace
 
@@ -963,7 +921,7 @@ void write_fclib(const std::string& path, const FclibFile& file, SparseStorage s
   const Context ctx(path);
   check_for_writing(ctx, file);
   const QuietHdf5Errors quiet;
-  TemporaryFile temporary(ctx, path);
+  TemporaryFile<FclibError> temporary(path);
   Handle h5(H5Fcreate(temporary.name().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
   if (!h5.valid()) ctx.fail_hdf5("cannot create the HDF5 file " + temporary.name());
   const Writer writer(ctx, h5.get());
