@@ -4,10 +4,12 @@
 
 #include "formulation/error.hpp"
 #include "solvers/solver.hpp"
+#include "problems.hpp"
 
 #include <cmath>
 
 using namespace nscd;
+using nscd::test::vec;
 
 namespace {
 
@@ -29,12 +31,6 @@ Eigen::MatrixXd W3() {
   Eigen::MatrixXd W(3, 3);
   W << 2.0, 0.3, 0.1, 0.3, 1.0, 0.2, 0.1, 0.2, 1.5;
   return W;
-}
-Vector vec(std::initializer_list<double> v) {
-  Vector x(static_cast<int>(v.size()));
-  int k = 0;
-  for (double a : v) x[k++] = a;
-  return x;
 }
 
 // Each case is built from its exact solution: q = u* - W r*.

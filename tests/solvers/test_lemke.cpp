@@ -6,50 +6,20 @@
 
 #include "formulation/error.hpp"
 #include "solvers/solver.hpp"
+#include "problems.hpp"
 
 #include <random>
 
 using namespace nscd;
-
-namespace {
-
-Vector vec(std::initializer_list<double> v) {
-  Vector x(static_cast<int>(v.size()));
-  int k = 0;
-  for (double a : v) x[k++] = a;
-  return x;
-}
-
-// A random 2D problem with W = B B^T / m + I (SPD, dense), q_T ~ N(0, 1) and
-// q_N ~ N(-1, 1) (most contacts closing).
-LocalProblem random_spd_problem(int contacts, double mu, std::mt19937& rng) {
-  std::normal_distribution<double> normal;
-  const int m = 2 * contacts;
-  const Eigen::MatrixXd B = Eigen::MatrixXd::NullaryExpr(m, m, [&] { return normal(rng); });
-  const Eigen::MatrixXd W = B * B.transpose() / m + Eigen::MatrixXd::Identity(m, m);
-  LocalProblem p;
-  p.dimension = 2;
-  p.W = W.sparseView();
-  p.q = Vector::NullaryExpr(m, [&] { return normal(rng); });
-  for (int a = 0; a < contacts; ++a) p.q[2 * a] -= 1.0;
-  p.mu = Vector::Constant(contacts, mu);
-  return p;
-}
-
-SolverReport solve_with(const char* backend, const LocalProblem& p, double tolerance, Solution& s) {
-  SolverOptions options;
-  options.tolerance = tolerance;
-  options.max_iterations = 100000;
-  return find_solver(backend)->make()->solve(p, options, s);
-}
-
-}  // namespace
+using nscd::test::random_dense_problem;
+using nscd::test::solve_with;
+using nscd::test::vec;
 
 TEST_CASE("lemke: frictionless SPD problems have one solution, the one nsgs finds", "[lemke]") {
   std::mt19937 rng(11);
   for (int contacts : {1, 2, 5, 12, 30}) {
     INFO(contacts << " contacts");
-    const LocalProblem p = random_spd_problem(contacts, 0.0, rng);
+    const LocalProblem p = random_dense_problem(contacts, 0.0, 0.0, rng);
     Solution lemke, nsgs;
     const SolverReport report = solve_with("lemke", p, 1e-12, lemke);
     CHECK(report.status == SolverStatus::converged);
@@ -64,7 +34,7 @@ TEST_CASE("lemke: frictional SPD problems are solved to round-off", "[lemke]") {
   for (double mu : {0.1, 0.5, 1.0}) {
     for (int contacts : {3, 10, 40}) {
       INFO(contacts << " contacts, mu " << mu);
-      const LocalProblem p = random_spd_problem(contacts, mu, rng);
+      const LocalProblem p = random_dense_problem(contacts, mu, 0.0, rng);
       Solution s;
       const SolverReport report = solve_with("lemke", p, 1e-12, s);
       CHECK(report.status == SolverStatus::converged);
@@ -144,7 +114,7 @@ TEST_CASE("lemke: ways to stop are statuses", "[lemke]") {
   }
   SECTION("the pivot cap is max_iterations") {
     std::mt19937 rng(13);
-    const LocalProblem p = random_spd_problem(10, 0.5, rng);
+    const LocalProblem p = random_dense_problem(10, 0.5, 0.0, rng);
     SolverOptions options;
     options.max_iterations = 3;
     const SolverReport report = find_solver("lemke")->make()->solve(p, options, s);

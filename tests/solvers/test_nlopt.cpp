@@ -5,56 +5,25 @@
 
 #include "formulation/error.hpp"
 #include "solvers/solver.hpp"
+#include "problems.hpp"
 
 #include <random>
 
 using namespace nscd;
-
-namespace {
-
-Vector vec(std::initializer_list<double> v) {
-  Vector x(static_cast<int>(v.size()));
-  int k = 0;
-  for (double a : v) x[k++] = a;
-  return x;
-}
-
-// A random 2D problem: W = B B^T / m + I (SPD, dense) plus `skew` times a random
-// antisymmetric matrix, q_T ~ N(0, 1), q_N ~ N(-1, 1) (most contacts closing).
-LocalProblem random_problem(int contacts, double mu, double skew, std::mt19937& rng) {
-  std::normal_distribution<double> normal;
-  const int m = 2 * contacts;
-  const Eigen::MatrixXd B = Eigen::MatrixXd::NullaryExpr(m, m, [&] { return normal(rng); });
-  const Eigen::MatrixXd C = Eigen::MatrixXd::NullaryExpr(m, m, [&] { return normal(rng); });
-  const Eigen::MatrixXd W =
-      B * B.transpose() / m + Eigen::MatrixXd::Identity(m, m) + skew * (C - C.transpose()) / std::sqrt(m);
-  LocalProblem p;
-  p.dimension = 2;
-  p.W = W.sparseView();
-  p.q = Vector::NullaryExpr(m, [&] { return normal(rng); });
-  for (int a = 0; a < contacts; ++a) p.q[2 * a] -= 1.0;
-  p.mu = Vector::Constant(contacts, mu);
-  return p;
-}
-
-SolverReport solve_with(const char* backend, const LocalProblem& p, double tolerance, Solution& s) {
-  SolverOptions options;
-  options.tolerance = tolerance;
-  return find_solver(backend)->make()->solve(p, options, s);
-}
-
-}  // namespace
+using nscd::test::random_dense_problem;
+using nscd::test::solve_with;
+using nscd::test::vec;
 
 TEST_CASE("nlopt agrees with lemke where the solution is unique (mu = 0, SPD W)", "[nlopt]") {
   std::mt19937 rng(21);
   for (int contacts : {1, 3, 10, 30}) {
     INFO(contacts << " contacts");
-    const LocalProblem p = random_problem(contacts, 0.0, 0.0, rng);
+    const LocalProblem p = random_dense_problem(contacts, 0.0, 0.0, rng);
     Solution nlopt, lemke;
-    const SolverReport report = solve_with("nlopt", p, 1e-12, nlopt);
+    const SolverReport report = solve_with("nlopt", p, 1e-12, nlopt, 10000);
     CHECK(report.status == SolverStatus::converged);
     CHECK(report.error <= 1e-12);
-    REQUIRE(solve_with("lemke", p, 1e-13, lemke).converged());
+    REQUIRE(solve_with("lemke", p, 1e-13, lemke, 10000).converged());
     CHECK((nlopt.r - lemke.r).norm() <= 1e-8 * (1.0 + lemke.r.norm()));
   }
 }
@@ -64,9 +33,9 @@ TEST_CASE("nlopt: frictional SPD problems converge; the error is recomputed", "[
   for (double mu : {0.1, 0.3, 0.6}) {
     for (int contacts : {2, 10, 40}) {
       INFO(contacts << " contacts, mu " << mu);
-      const LocalProblem p = random_problem(contacts, mu, 0.0, rng);
+      const LocalProblem p = random_dense_problem(contacts, mu, 0.0, rng);
       Solution s;
-      const SolverReport report = solve_with("nlopt", p, 1e-10, s);
+      const SolverReport report = solve_with("nlopt", p, 1e-10, s, 10000);
       CHECK(report.status == SolverStatus::converged);
       CHECK(report.error <= 1e-10);
       CHECK(report.error == Approx(local_error(p, s.r).error).margin(1e-15));
@@ -84,13 +53,13 @@ TEST_CASE("nlopt: a non-symmetric W is solved with W itself, not its symmetric p
   std::mt19937 rng(23);
   for (double mu : {0.0, 0.3}) {
     INFO("mu " << mu);
-    const LocalProblem p = random_problem(8, mu, 0.1, rng);
+    const LocalProblem p = random_dense_problem(8, mu, 0.1, rng);
     Solution nlopt, lemke;
-    const SolverReport report = solve_with("nlopt", p, 1e-11, nlopt);
+    const SolverReport report = solve_with("nlopt", p, 1e-11, nlopt, 10000);
     CHECK(report.status == SolverStatus::converged);
     CHECK(local_error(p, nlopt.r).error <= 1e-11);
     if (mu == 0.0) {
-      REQUIRE(solve_with("lemke", p, 1e-13, lemke).converged());
+      REQUIRE(solve_with("lemke", p, 1e-13, lemke, 10000).converged());
       CHECK((nlopt.r - lemke.r).norm() <= 1e-8 * (1.0 + lemke.r.norm()));
     }
   }
@@ -113,7 +82,7 @@ TEST_CASE("nlopt: duplicate contacts (rank-deficient W) converge", "[nlopt]") {
     INFO("mu " << mu);
     p.mu = Vector::Constant(4, mu);
     Solution s;
-    const SolverReport report = solve_with("nlopt", p, 1e-10, s);
+    const SolverReport report = solve_with("nlopt", p, 1e-10, s, 10000);
     CHECK(report.status == SolverStatus::converged);
     CHECK(report.error <= 1e-10);
   }
@@ -123,7 +92,7 @@ TEST_CASE("nlopt: ways to stop are statuses, never exceptions", "[nlopt]") {
   Solution s;
   SECTION("the outer iteration cap is max_iterations") {
     std::mt19937 rng(24);
-    const LocalProblem p = random_problem(10, 0.5, 0.0, rng);
+    const LocalProblem p = random_dense_problem(10, 0.5, 0.0, rng);
     SolverOptions options;
     options.max_iterations = 2;
     const SolverReport report = find_solver("nlopt")->make()->solve(p, options, s);
@@ -137,7 +106,7 @@ TEST_CASE("nlopt: ways to stop are statuses, never exceptions", "[nlopt]") {
     p.q = vec({-1e300, 0.0});
     p.mu = vec({0.5});
     SolverReport report;
-    REQUIRE_NOTHROW(report = solve_with("nlopt", p, 1e-8, s));
+    REQUIRE_NOTHROW(report = solve_with("nlopt", p, 1e-8, s, 10000));
     CHECK(report.status == SolverStatus::diverged);
     CHECK_FALSE(report.message.empty());
     CHECK(s.r.allFinite());
