@@ -38,6 +38,17 @@ inline LocalProblem random_dense_problem(int contacts, double mu, double skew, s
   return p;
 }
 
+// One 2D contact whose solution r_N = 1e600 no double holds (W = 1e-300, q_N = -1e300):
+// a backend must answer with a status and finite impulses.
+inline LocalProblem overflowing_problem() {
+  LocalProblem p;
+  p.dimension = 2;
+  p.W = (1e-300 * Eigen::MatrixXd::Identity(2, 2)).sparseView();
+  p.q = vec({-1e300, 0.0});
+  p.mu = vec({0.5});
+  return p;
+}
+
 // One solve with a backend from the registry at the given tolerance.
 inline SolverReport solve_with(const char* backend, const LocalProblem& p, double tolerance, Solution& s,
                                int max_iterations = 100000) {

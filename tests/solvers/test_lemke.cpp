@@ -122,11 +122,7 @@ TEST_CASE("lemke: ways to stop are statuses", "[lemke]") {
     CHECK(report.iterations == 3);
   }
   SECTION("an overflowing problem is diverged, never non-finite impulses") {
-    LocalProblem p;  // r_N = 1e600 solves it, which no double holds
-    p.dimension = 2;
-    p.W = (1e-300 * Eigen::MatrixXd::Identity(2, 2)).sparseView();
-    p.q = vec({-1e300, 0.0});
-    p.mu = vec({0.5});
+    const LocalProblem p = nscd::test::overflowing_problem();
     const SolverReport report = solve_with("lemke", p, 1e-12, s);
     CHECK(report.status == SolverStatus::diverged);
     CHECK(s.r.allFinite());

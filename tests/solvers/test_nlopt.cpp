@@ -100,11 +100,7 @@ TEST_CASE("nlopt: ways to stop are statuses, never exceptions", "[nlopt]") {
     CHECK(report.iterations == 2);
   }
   SECTION("an overflowing problem is diverged, never non-finite impulses") {
-    LocalProblem p;  // r_N = 1e600 solves it, which no double holds
-    p.dimension = 2;
-    p.W = (1e-300 * Eigen::MatrixXd::Identity(2, 2)).sparseView();
-    p.q = vec({-1e300, 0.0});
-    p.mu = vec({0.5});
+    const LocalProblem p = nscd::test::overflowing_problem();
     SolverReport report;
     REQUIRE_NOTHROW(report = solve_with("nlopt", p, 1e-8, s, 10000));
     CHECK(report.status == SolverStatus::diverged);

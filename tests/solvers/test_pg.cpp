@@ -6,6 +6,7 @@
 #include "formulation/error.hpp"
 #include "formulation/fclib.hpp"
 #include "solvers/solver.hpp"
+#include "problems.hpp"
 #include "support.hpp"
 
 #include <cstdint>
@@ -118,14 +119,7 @@ TEST_CASE("pg solves a frictionless SPD LCP to 1e-10 and agrees with nsgs", "[pg
 }
 
 TEST_CASE("pg: an overflowing problem is diverged, never non-finite impulses", "[pg]") {
-  // r_N = 1e600 solves it, which no double holds.
-  LocalProblem p;
-  p.dimension = 2;
-  Eigen::MatrixXd W = 1e-300 * Eigen::MatrixXd::Identity(2, 2);
-  p.W = W.sparseView();
-  p.q = Vector::Zero(2);
-  p.q[0] = -1e300;
-  p.mu = Vector::Constant(1, 0.5);
+  const LocalProblem p = nscd::test::overflowing_problem();
   for (bool scaling : {true, false}) {
     INFO("contact_scaling " << scaling);
     SolverOptions options;
