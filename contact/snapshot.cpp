@@ -220,6 +220,7 @@ void write_contents(const Writer& out, const Simulation& simulation, const Metad
   out.number("/options/nsgs_step_rule", static_cast<int>(s.nsgs.step_rule));
   out.number("/options/nsgs_projection_steps", s.nsgs.projection_steps);
   out.number("/options/nsgs_predict_check", s.nsgs.predict_check ? 1 : 0);
+  out.number("/options/nsgs_use_factors", s.nsgs.use_factors ? 1 : 0);
   const hsize_t g = static_cast<hsize_t>(o.friction.groups);
   out.numbers("/options/friction", o.friction.mu.data(), {g, g});
 
@@ -450,6 +451,7 @@ StepOptions read_options(const Reader& in) {
   }
   // Absent in snapshots written before the predicted checks existed: none.
   s.nsgs.predict_check = in.exists("/options/nsgs_predict_check") && in.integer("/options/nsgs_predict_check", 0, 1) != 0;
+  s.nsgs.use_factors = in.exists("/options/nsgs_use_factors") && in.integer("/options/nsgs_use_factors", 0, 1) != 0;
   const std::vector<hsize_t> dims = in.shape("/options/friction", H5T_FLOAT);
   if (dims.size() != 2 || dims[0] != dims[1] || dims[0] < 1)
     in.fail("/options/friction", "expected a square groups x groups table");

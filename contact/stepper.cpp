@@ -472,6 +472,7 @@ StepReport Simulation::advance() {
   report.solver.solver = options_.solver;
   if (nc == 0) {
     problem_.W.resize(0, 0);
+    problem_.factors = DelassusFactors{};
     problem_.q.resize(0);
     solution_.r.resize(0);
     solution_.u.resize(0);
@@ -480,7 +481,12 @@ StepReport Simulation::advance() {
     report.assembly_seconds = seconds_since(start);
   } else {
     build_contact_operator(d);
-    const bool assembled = mass_current_ && assembler_.assemble(H_, f_, w_, problem_.W, problem_.q);
+    bool assembled = mass_current_ && assembler_.assemble(H_, f_, w_, problem_.W, problem_.q);
+    // The factors W = H^T M^-1 H for a backend that sweeps on them (nsgs).
+    if (assembled && entry_->uses_factors && solve_options_.nsgs.use_factors)
+      assembled = assembler_.factor(H_, problem_.factors);
+    else
+      problem_.factors = DelassusFactors{};
     report.assembly_seconds = seconds_since(start);
     start = Clock::now();
     if (!assembled) {

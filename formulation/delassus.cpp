@@ -581,12 +581,65 @@ bool DelassusAssembler::assemble(const SparseMatrix& H_in, const Vector& f, cons
   return true;
 }
 
+// G_j = sum over the blocks b touched by H_j of M_b^-1 H_b,j: the rows of G_j are
+// those of the blocks touched (H_j's rows are sorted and blocks are intervals, so
+// each block is met once, in order).
+bool DelassusAssembler::factor(const SparseMatrix& H_in, DelassusFactors& out) {
+  Impl& s = *impl_;
+  out = DelassusFactors{};
+  if (!s.factorized) return s.fail("no valid factorization of M: factorize() first");
+  if (!s.use_blocks) return s.fail("M is not block diagonal: W has no factors H^T M^-1 H with a sparse M^-1 H");
+  if (H_in.rows() != s.mass_pattern.rows)
+    return s.fail("H has " + std::to_string(H_in.rows()) + " rows, M has " + std::to_string(s.mass_pattern.rows));
+  SparseMatrix storage;
+  const SparseMatrix& H = compressed(H_in, storage);
+  const int m = static_cast<int>(H.cols());
+  const int* outer = H.outerIndexPtr();
+  const int* inner = H.innerIndexPtr();
+  const double* values = H.valuePtr();
+  std::vector<int> g_outer(m + 1, 0), g_inner;
+  std::vector<double> g_values;
+  g_inner.reserve(H.nonZeros());
+  g_values.reserve(H.nonZeros());
+  for (int j = 0; j < m; ++j) {
+    int last_block = -1;
+    for (int p = outer[j]; p < outer[j + 1]; ++p) {
+      const int b = s.block_of[inner[p]];
+      if (b == last_block) continue;
+      last_block = b;
+      const int first = s.block_start[b], size = s.block_start[b + 1] - first;
+      const std::size_t start = g_values.size();
+      for (int r = 0; r < size; ++r) {
+        g_inner.push_back(first + r);
+        g_values.push_back(0.0);
+      }
+      // The entries of H_j in block b are p .. (while in the block).
+      for (int e = p; e < outer[j + 1] && s.block_of[inner[e]] == b; ++e) {
+        const double* inverse_column =
+            s.block_inverse.data() + s.block_offset[b] + static_cast<std::size_t>(inner[e] - first) * size;
+        for (int r = 0; r < size; ++r) g_values[start + r] += inverse_column[r] * values[e];
+      }
+    }
+    g_outer[j + 1] = static_cast<int>(g_inner.size());
+  }
+  out.H = H;
+  out.G.resize(H.rows(), m);
+  out.G.resizeNonZeros(static_cast<Eigen::Index>(g_inner.size()));
+  std::copy(g_outer.begin(), g_outer.end(), out.G.outerIndexPtr());
+  std::copy(g_inner.begin(), g_inner.end(), out.G.innerIndexPtr());
+  std::copy(g_values.begin(), g_values.end(), out.G.valuePtr());
+  s.message.clear();
+  return true;
+}
+
 bool DelassusAssembler::reduce(const GlobalProblem& problem, LocalProblem& local) {
   if (problem.H.cols() != problem.size())
     return impl_->fail("H has " + std::to_string(problem.H.cols()) + " columns, expected " +
                        std::to_string(problem.size()) + " (dimension x contacts)");
   if (!factorize(problem.M) || !assemble(problem.H, problem.f, problem.w, local.W, local.q))
     return false;
+  if (impl_->use_blocks && !factor(problem.H, local.factors)) return false;
+  if (!impl_->use_blocks) local.factors = DelassusFactors{};
   local.dimension = problem.dimension;
   local.mu = problem.mu;
   local.info = problem.info;

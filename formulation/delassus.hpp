@@ -44,8 +44,14 @@ class DelassusAssembler {
   bool assemble(const SparseMatrix& H, const Vector& f, const Vector& w,
                 SparseMatrix& W, Vector& q);
 
+  // The factors W = H^T G, G = M^-1 H (problem.hpp), with M from the last factorize().
+  // Only for a block-diagonal M (block_diagonal()); returns false otherwise, or on
+  // inconsistent sizes (see message()), and leaves `factors` empty.
+  bool factor(const SparseMatrix& H, DelassusFactors& factors);
+
   // Convenience: factorize(problem.M), then assemble into a local problem with the
-  // same dimension, mu and info. Returns false (see message()) on failure.
+  // same dimension, mu and info, and its factors when M is block diagonal. Returns
+  // false (see message()) on failure.
   bool reduce(const GlobalProblem& problem, LocalProblem& local);
 
   // v = M^-1 (H r + f): the velocities of a global problem from its impulses.

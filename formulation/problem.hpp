@@ -21,6 +21,22 @@ struct ProblemInfo {
   std::string math_info;
 };
 
+// Factors of the Delassus operator of rigid bodies (block-diagonal M, formulation.md §2):
+//
+//   W = H^T G ,   G = M^-1 H
+//
+// H and G are ndof x (d nc); G has H's pattern when M is diagonal, the blocks' rows
+// when M has larger diagonal blocks. They let a backend work with the generalised
+// velocities v = G r instead of W's rows (u = H^T v + q): per contact update the cost
+// is that of its columns of H and G, not of its row of W (as in LMGC90 and Chrono).
+// Empty (0 x 0) when not known, e.g. for a general sparse M.
+struct DelassusFactors {
+  SparseMatrix H;           // ndof x (d*nc): local velocities u = H^T v + q
+  SparseMatrix G;           // ndof x (d*nc): M^-1 H, the velocity change per unit impulse
+
+  bool empty() const { return H.cols() == 0; }
+};
+
 // Local (reduced) problem:  u = W r + q,  Coulomb's law at each contact.
 struct LocalProblem {
   int dimension = 2;        // d, 2 or 3: components per contact; 1 = normal only (frictionless
@@ -29,6 +45,10 @@ struct LocalProblem {
   Vector q;                 // free local velocity, d*nc
   Vector mu;                // friction coefficient per contact, nc
   ProblemInfo info;
+  // Optional: W = factors.H^T factors.G (set by the time stepper and by
+  // DelassusAssembler::reduce for a block-diagonal M). W remains the operator every
+  // backend may read; the factors must describe the same W (up to round-off).
+  DelassusFactors factors;
 
   int contacts() const { return static_cast<int>(mu.size()); }
   int size() const { return dimension * contacts(); }

@@ -7,8 +7,11 @@
 //
 // with the exact local solves of contact_local_solve.hpp, or (nsgs.step_rule other
 // than exact) with projected steps of length rho_a fixed per contact from W_aa
-// (contact_step_lengths, contact_projected_steps). W is read as d x d
-// blocks row by row (formulation/block_matrix.hpp): one pass over W per sweep.
+// (contact_step_lengths, contact_projected_steps). b_a comes either from W read as
+// d x d blocks row by row (formulation/block_matrix.hpp: one pass over W per sweep),
+// or, when the problem carries the factors W = H^T G (nsgs.use_factors), from the
+// generalised velocities v = G r: b_a = H_a^T v + q_a - W_aa r_a, then v += G_a dr_a
+// (the body-velocity form of LMGC90 and Chrono; one pass over H and G per sweep).
 // The error of formulation.md §4 is evaluated every `check_every` sweeps with a
 // separate u = W r + q, and (nsgs.predict_check) after a sweep whose cheap estimate
 // kappa * ||(W_aa dr_a)_a|| / scale predicts the tolerance is reached: after an exact
@@ -38,10 +41,125 @@ class NsgsSolver final : public Solver {
                      Solution& solution) override;
 };
 
-// Scratch and state of one solve, as flat arrays.
+// W as block rows (formulation/block_matrix.hpp): the update of contact a reads row a.
 template <int D>
+struct BlockRows {
+  BlockSparseMatrix W;
+
+  // W_aa, row-major d x d, or nullptr when the block is absent.
+  const double* diagonal_block(int a) const {
+    const int k = W.diagonal[a];
+    return k < 0 ? nullptr : W.values.data() + static_cast<std::size_t>(k) * D * D;
+  }
+  // b = q_a + sum_{c != a} W_ac r_c.
+  void local_free_velocity(int a, const double* q, const double* r, double* b) const {
+    constexpr int DD = D * D;
+    for (int i = 0; i < D; ++i) b[i] = q[a * D + i];
+    const int diag = W.diagonal[a];
+    for (int k = W.row_start[a]; k < W.row_start[a + 1]; ++k) {
+      if (k == diag) continue;
+      const double* blk = W.values.data() + static_cast<std::size_t>(k) * DD;
+      const double* rc = r + W.column[k] * D;
+      for (int i = 0; i < D; ++i)
+        for (int j = 0; j < D; ++j) b[i] += blk[i * D + j] * rc[j];
+    }
+  }
+  void impulse_changed(int, const double*) {}
+  void restart(const double*) {}
+  // u = W r + q.
+  void velocities(const double* r, const Vector& q, Vector& u) {
+    W.multiply(r, u.data());
+    u += q;
+  }
+};
+
+// W = H^T G (problem.factors, formulation/problem.hpp) through the generalised
+// velocities v = G r, kept current: u_a = H_a^T v + q_a, so
+// b_a = u_a - W_aa r_a, and a change dr_a of r_a moves v by G_a dr_a. The same
+// iterates as BlockRows to round-off; v is recomputed from r at every evaluation.
+template <int D>
+struct Factored {
+  const SparseMatrix& H;
+  const SparseMatrix& G;
+  std::vector<double> diagonal;  // nc * d * d: W_aa = H_a^T G_a, row-major
+  std::vector<char> has_diagonal;  // nc: H_a has an entry (else W_aa is absent, as in W's pattern)
+  Vector v;                      // ndof: G r
+
+  Factored(const DelassusFactors& factors, int nc) : H(factors.H), G(factors.G) {
+    const int* ho = H.outerIndexPtr();
+    const int* hi = H.innerIndexPtr();
+    const double* hv = H.valuePtr();
+    const int* go = G.outerIndexPtr();
+    const int* gi = G.innerIndexPtr();
+    const double* gv = G.valuePtr();
+    diagonal.assign(static_cast<std::size_t>(nc) * D * D, 0.0);
+    has_diagonal.assign(nc, 0);
+    std::vector<double> column(H.rows(), 0.0);
+    for (int a = 0; a < nc; ++a) {
+      has_diagonal[a] = ho[D * a + D] > ho[D * a];
+      for (int j = 0; j < D; ++j) {
+        const int cj = D * a + j;
+        for (int p = go[cj]; p < go[cj + 1]; ++p) column[gi[p]] += gv[p];
+        for (int i = 0; i < D; ++i) {
+          const int ci = D * a + i;
+          double sum = 0.0;
+          for (int p = ho[ci]; p < ho[ci + 1]; ++p) sum += hv[p] * column[hi[p]];
+          diagonal[static_cast<std::size_t>(a) * D * D + i * D + j] = sum;
+        }
+        for (int p = go[cj]; p < go[cj + 1]; ++p) column[gi[p]] = 0.0;
+      }
+    }
+    v.setZero(H.rows());
+  }
+
+  const double* diagonal_block(int a) const {
+    return has_diagonal[a] ? diagonal.data() + static_cast<std::size_t>(a) * D * D : nullptr;
+  }
+  void local_free_velocity(int a, const double* q, const double* r, double* b) const {
+    const int* ho = H.outerIndexPtr();
+    const int* hi = H.innerIndexPtr();
+    const double* hv = H.valuePtr();
+    const double* A = diagonal.data() + static_cast<std::size_t>(a) * D * D;
+    for (int i = 0; i < D; ++i) {
+      const int c = D * a + i;
+      double u = q[c];
+      for (int p = ho[c]; p < ho[c + 1]; ++p) u += hv[p] * v[hi[p]];
+      for (int j = 0; j < D; ++j) u -= A[i * D + j] * r[D * a + j];
+      b[i] = u;
+    }
+  }
+  void impulse_changed(int a, const double* dr) {
+    const int* go = G.outerIndexPtr();
+    const int* gi = G.innerIndexPtr();
+    const double* gv = G.valuePtr();
+    for (int i = 0; i < D; ++i) {
+      if (dr[i] == 0.0) continue;
+      const int c = D * a + i;
+      for (int p = go[c]; p < go[c + 1]; ++p) v[gi[p]] += gv[p] * dr[i];
+    }
+  }
+  // v = G r from scratch.
+  void restart(const double* r) {
+    v.setZero();
+    const int* go = G.outerIndexPtr();
+    const int* gi = G.innerIndexPtr();
+    const double* gv = G.valuePtr();
+    for (int c = 0; c < G.cols(); ++c)
+      if (r[c] != 0.0)
+        for (int p = go[c]; p < go[c + 1]; ++p) v[gi[p]] += gv[p] * r[c];
+  }
+  // u = H^T v + q with v = G r recomputed (no drift from the sweeps' updates).
+  void velocities(const double* r, const Vector& q, Vector& u) {
+    restart(r);
+    u.noalias() = H.transpose() * v;
+    u += q;
+  }
+};
+
+// Scratch and state of one solve, as flat arrays; Op is BlockRows or Factored.
+template <int D, class Op>
 struct NsgsWork {
-  const BlockSparseMatrix& W;
+  Op& op;
   const double* q;   // d*nc
   const double* mu;  // nc
   double omega;
@@ -66,26 +184,17 @@ struct NsgsWork {
 
   // One contact update (the formula in the file comment).
   void update(int a, double* r) {
-    constexpr int DD = D * D;
     double b[D];
-    for (int i = 0; i < D; ++i) b[i] = q[a * D + i];
-    const int diag = W.diagonal[a];
-    for (int k = W.row_start[a]; k < W.row_start[a + 1]; ++k) {
-      if (k == diag) continue;
-      const double* blk = W.values.data() + static_cast<std::size_t>(k) * DD;
-      const double* rc = r + W.column[k] * D;
-      for (int i = 0; i < D; ++i)
-        for (int j = 0; j < D; ++j) b[i] += blk[i * D + j] * rc[j];
-    }
+    op.local_free_velocity(a, q, r, b);
+    const double* A = op.diagonal_block(a);
     double* ra = r + a * D;
     double rnew[D];
     for (int i = 0; i < D; ++i) rnew[i] = ra[i];
-    if (diag < 0) {
+    if (A == nullptr) {
       // No diagonal block: W_aa = 0, u_a = b_a does not depend on r_a.
       // r_a = 0 is a solution when b_N >= 0; otherwise nothing can be done locally.
       for (int i = 0; i < D; ++i) rnew[i] = 0.0;
     } else {
-      const double* A = W.values.data() + static_cast<std::size_t>(diag) * DD;
       if (step_rule != NsgsStepRule::exact)
         contact_projected_steps<D>(A, b, mu[a], rho + a * D, projection_steps, rnew);
       else if constexpr (D == 1)
@@ -95,44 +204,47 @@ struct NsgsWork {
       else
         contact_local_solve_3d(A, b, mu[a], rnew, local_iterations);
     }
-    double rold[D];
-    for (int i = 0; i < D; ++i) rold[i] = ra[i];
+    double dr[D];
     if (omega == 1.0) {
-      for (int i = 0; i < D; ++i) ra[i] = rnew[i];
+      for (int i = 0; i < D; ++i) {
+        dr[i] = rnew[i] - ra[i];
+        ra[i] = rnew[i];
+      }
     } else {
-      for (int i = 0; i < D; ++i) ra[i] = (1.0 - omega) * ra[i] + omega * rnew[i];
+      double rold[D];
+      for (int i = 0; i < D; ++i) {
+        rold[i] = ra[i];
+        ra[i] = (1.0 - omega) * ra[i] + omega * rnew[i];
+      }
       friction_cone_projection<D>(ra, mu[a]);  // keep r_a in K after relaxation
+      for (int i = 0; i < D; ++i) dr[i] = ra[i] - rold[i];
     }
-    if (diag >= 0) {
-      const double* A = W.values.data() + static_cast<std::size_t>(diag) * DD;
+    op.impulse_changed(a, dr);
+    if (A != nullptr)
       for (int i = 0; i < D; ++i) {
         double du = 0.0;
-        for (int j = 0; j < D; ++j) du += A[i * D + j] * (ra[j] - rold[j]);
+        for (int j = 0; j < D; ++j) du += A[i * D + j] * dr[j];
         change_sq += du * du;
       }
-    }
   }
 };
 
-template <int D>
-SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& options,
+template <int D, class Op>
+SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& options, Op& op,
                          Solution& solution, SolverReport report) {
   SolveMonitor monitor(options, report);
   const int nc = problem.contacts();
   const int m = problem.size();
-  const BlockSparseMatrix W = BlockSparseMatrix::from_sparse(problem.W, D);
   std::vector<int> zero_updates(nc, 0);
   std::vector<double> rho;
   if (options.nsgs.step_rule != NsgsStepRule::exact) {
     rho.assign(static_cast<std::size_t>(m), 0.0);
     for (int a = 0; a < nc; ++a)
-      if (W.diagonal[a] >= 0)
-        contact_step_lengths<D>(W.values.data() + static_cast<std::size_t>(W.diagonal[a]) * D * D,
-                                options.nsgs.step_rule, rho.data() + a * D);
+      if (const double* A = op.diagonal_block(a)) contact_step_lengths<D>(A, options.nsgs.step_rule, rho.data() + a * D);
   }
-  NsgsWork<D> work{W, problem.q.data(), problem.mu.data(), options.nsgs.relaxation,
-                   options.nsgs.local_max_iterations, options.nsgs.step_rule, options.nsgs.projection_steps,
-                   rho.data(), options.nsgs.skip_after, options.nsgs.revisit_every, zero_updates};
+  NsgsWork<D, Op> work{op, problem.q.data(), problem.mu.data(), options.nsgs.relaxation,
+                       options.nsgs.local_max_iterations, options.nsgs.step_rule, options.nsgs.projection_steps,
+                       rho.data(), options.nsgs.skip_after, options.nsgs.revisit_every, zero_updates};
 
   Vector r = options.warm_start.size() == m ? options.warm_start : Vector::Zero(m);
   for (int a = 0; a < nc; ++a) friction_cone_projection<D>(r.data() + a * D, problem.mu[a]);
@@ -149,8 +261,7 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
   int evaluated_iteration = 0;
   // Error at r, keeping the best iterate; returns err.
   auto evaluate = [&](int iteration) {
-    W.multiply(r.data(), u.data());
-    u += problem.q;
+    op.velocities(r.data(), problem.q, u);
     const double e = local_error(problem, r, u).error;
     scale = std::max({q_norm, r.norm(), u.norm()});
     if (last_estimate > 0.0 && std::isfinite(e)) kappa = std::max(e / last_estimate, 1e-3);
@@ -206,14 +317,26 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
   return report;
 }
 
+// Sweeps on the factors of W when the problem has them and nsgs.use_factors, else on W.
+template <int D>
+SolverReport solve_dimension(const LocalProblem& problem, const SolverOptions& options, Solution& solution,
+                             SolverReport report) {
+  if (options.nsgs.use_factors && !problem.factors.empty()) {
+    Factored<D> op(problem.factors, problem.contacts());
+    return solve_fixed<D>(problem, options, op, solution, std::move(report));
+  }
+  BlockRows<D> op{BlockSparseMatrix::from_sparse(problem.W, D)};
+  return solve_fixed<D>(problem, options, op, solution, std::move(report));
+}
+
 SolverReport NsgsSolver::solve(const LocalProblem& problem, const SolverOptions& options,
                                Solution& solution) {
   SolverReport report;
   report.solver = name();
   if (!check_inputs(problem, options, report)) return report;
-  if (problem.dimension == 1) return solve_fixed<1>(problem, options, solution, std::move(report));
-  if (problem.dimension == 2) return solve_fixed<2>(problem, options, solution, std::move(report));
-  return solve_fixed<3>(problem, options, solution, std::move(report));
+  if (problem.dimension == 1) return solve_dimension<1>(problem, options, solution, std::move(report));
+  if (problem.dimension == 2) return solve_dimension<2>(problem, options, solution, std::move(report));
+  return solve_dimension<3>(problem, options, solution, std::move(report));
 }
 
 }  // namespace

@@ -62,6 +62,12 @@ struct SolverOptions {
     // The prediction only decides when to evaluate; convergence is always
     // the error of formulation.md §4. Lets check_every be large without overshooting.
     bool predict_check = true;
+    // Sweep on the factors W = H^T G of problem.factors when the problem has them
+    // (rigid bodies: the time stepper, FCLIB global files with a block-diagonal M),
+    // keeping v = G r current, instead of on W's rows. The same iterates to round-off;
+    // cheaper when a contact's row of W is longer than its columns of H and G
+    // (dense packings). Without factors nsgs sweeps on W.
+    bool use_factors = true;
   } nsgs;
 
   // fb-newton: semismooth Newton on the Fischer-Burmeister function (solvers/fb_newton.cpp).

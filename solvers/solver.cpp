@@ -25,7 +25,7 @@ const char* to_string(SolverStatus status) {
 const std::vector<SolverEntry>& solver_registry() {
   static const std::vector<SolverEntry> entries = {
       {"nsgs", "nonlinear Gauss-Seidel over contacts with exact local solves (2D closed form, 3D slip-angle Newton)",
-       true, true, 1 << 30, make_nsgs_solver, true},
+       true, true, 1 << 30, make_nsgs_solver, true, true},
       {"fb-newton", "semismooth Newton on the Fischer-Burmeister function (2D: LCP form, 3D: second-order cone), proximal regularisation, Armijo line search, nsgs warm-up",
        true, true, 1 << 30, make_fb_newton_solver},
       {"lemke", "Lemke's complementary pivoting on the 2D LCP, lexicographic anti-cycling, dense tableau (reference, small problems)",
@@ -82,6 +82,16 @@ bool check_inputs(const LocalProblem& p, const SolverOptions& options, SolverRep
         msg << "W contains a non-finite value";
         break;
       }
+  }
+  if (msg.tellp() == 0 && !p.factors.empty()) {
+    const SparseMatrix& H = p.factors.H;
+    const SparseMatrix& G = p.factors.G;
+    if (H.cols() != m || G.cols() != m || G.rows() != H.rows())
+      msg << "the factors of W are H " << H.rows() << " x " << H.cols() << " and G " << G.rows() << " x " << G.cols()
+          << ", expected two ndof x " << m << " matrices";
+    else if (!Eigen::Map<const Vector>(H.valuePtr(), H.nonZeros()).allFinite() ||
+             !Eigen::Map<const Vector>(G.valuePtr(), G.nonZeros()).allFinite())
+      msg << "the factors of W contain a non-finite value";
   }
   std::string text = msg.str();
   if (text.empty()) text = options.validate(m);

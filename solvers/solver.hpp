@@ -40,6 +40,7 @@ struct SolverEntry {
   int max_contacts = 1 << 30;  // larger problems are refused with invalid_input (a reference method's limit)
   std::function<std::unique_ptr<Solver>()> make;
   bool supports_1d = false;    // normal-only frictionless problems (d = 1, from the time stepper)
+  bool uses_factors = false;   // reads LocalProblem::factors when present (callers that have them pass them)
 };
 
 // All registered backends, in a fixed order.

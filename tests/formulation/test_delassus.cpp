@@ -620,3 +620,63 @@ TEST_CASE("a moved assembler keeps its factorization", "[delassus]") {
   CHECK_FALSE(third.block_diagonal());
   CHECK(third.solve_mass(b).allFinite());
 }
+
+// factor(): W = H^T G with G = M^-1 H (problem.hpp), for a block-diagonal M only.
+TEST_CASE("factor: G equals the dense M^-1 H and H^T G equals W", "[delassus]") {
+  std::mt19937 rng(11);
+  const SparseMatrix M = two_bodies_and_wall_mass();
+  const SparseMatrix H = three_contacts();
+  const Vector f = random_vector(7, rng), w = random_vector(6, rng);
+  DelassusAssembler assembler;
+  REQUIRE(assembler.factorize(M));
+  SparseMatrix W;
+  Vector q;
+  REQUIRE(assembler.assemble(H, f, w, W, q));
+  nscd::DelassusFactors factors;
+  REQUIRE(assembler.factor(H, factors));
+  const Eigen::MatrixXd G_dense = Eigen::MatrixXd(M).llt().solve(Eigen::MatrixXd(H));
+  CHECK((Eigen::MatrixXd(factors.G) - G_dense).cwiseAbs().maxCoeff() <= 1e-12 * G_dense.cwiseAbs().maxCoeff());
+  CHECK((Eigen::MatrixXd(factors.H) - Eigen::MatrixXd(H)).norm() == 0.0);
+  const SparseMatrix HtG = SparseMatrix(factors.H.transpose()) * factors.G;
+  CHECK(scaled_difference(HtG, Eigen::MatrixXd(W)) <= kTolerance);
+  // G_j stores the rows of the blocks of M that H_j touches (blocks {0}, {1}, {2},
+  // {3, 4, 5}, {6}): body B's whole 3 x 3 block as soon as H_j has one of its rows.
+  const int block_of[7] = {0, 1, 2, 3, 3, 3, 4};
+  for (int j = 0; j < factors.G.cols(); ++j) {
+    std::vector<int> expected;
+    for (int row = 0; row < 7; ++row)
+      for (SparseMatrix::InnerIterator it(H, j); it; ++it)
+        if (block_of[it.row()] == block_of[row]) {
+          expected.push_back(row);
+          break;
+        }
+    const std::vector<int> stored(factors.G.innerIndexPtr() + factors.G.outerIndexPtr()[j],
+                                  factors.G.innerIndexPtr() + factors.G.outerIndexPtr()[j + 1]);
+    CHECK(stored == expected);
+  }
+
+  SECTION("reduce sets the factors of a block-diagonal M") {
+    GlobalProblem problem;
+    problem.M = M;
+    problem.H = H;
+    problem.f = f;
+    problem.w = w;
+    problem.mu = Vector::Constant(3, 0.5);
+    LocalProblem local;
+    REQUIRE(assembler.reduce(problem, local));
+    REQUIRE_FALSE(local.factors.empty());
+    CHECK((Eigen::MatrixXd(local.factors.G) - G_dense).cwiseAbs().maxCoeff() <= 1e-12 * G_dense.cwiseAbs().maxCoeff());
+  }
+  SECTION("a general sparse M (CHOLMOD) has no sparse factors: false, a message, empty factors") {
+    DelassusAssembler cholmod;
+    cholmod.set_force_cholmod(true);
+    REQUIRE(cholmod.factorize(M));
+    CHECK_FALSE(cholmod.factor(H, factors));
+    CHECK(factors.empty());
+    CHECK(cholmod.message().find("not block diagonal") != std::string::npos);
+  }
+  SECTION("wrong sizes are refused") {
+    CHECK_FALSE(assembler.factor(SparseMatrix(5, 6), factors));
+    CHECK(assembler.message().find("H has 5 rows, M has 7") != std::string::npos);
+  }
+}

@@ -1,0 +1,85 @@
+// nsgs on the factors W = H^T G (SolverOptions::Nsgs::use_factors): the same Gauss-Seidel
+// iterates as on W's rows, so the same sweeps and the same impulses to round-off, on the
+// shared global problems (block-diagonal M, 2D and 3D) and with every nsgs variant.
+#include <catch2/catch.hpp>
+
+#include "formulation/delassus.hpp"
+#include "formulation/error.hpp"
+#include "formulation/fclib.hpp"
+#include "solvers/solver.hpp"
+#include "support.hpp"
+
+using namespace nscd;
+
+namespace {
+
+LocalProblem reduced(const std::string& name) {
+  const FclibFile file = read_fclib(test::shared_problem(name));
+  REQUIRE(file.kind == FclibKind::global);
+  DelassusAssembler assembler;
+  LocalProblem local;
+  REQUIRE(assembler.reduce(file.global, local));
+  REQUIRE_FALSE(local.factors.empty());
+  return local;
+}
+
+}  // namespace
+
+TEST_CASE("nsgs on the factors of W: the same sweeps and impulses as on W", "[nsgs][factors]") {
+  const std::string name = GENERATE(as<std::string>{}, "Box_Stacks-i0122-82-5.hdf5",
+                                    "gfc2d_granularflowonwall_00069_00350.hdf5");
+  const int variant = GENERATE(0, 1, 2, 3);
+  INFO(name << ", variant " << variant);
+  const LocalProblem local = reduced(name);
+  SolverOptions options;
+  options.tolerance = 1e-8;
+  options.max_iterations = 5000;
+  if (variant == 1) options.nsgs.relaxation = 1.2;
+  if (variant == 2) options.nsgs.skip_after = 3;
+  if (variant == 3) options.nsgs.sweep = SweepOrder::symmetric;
+  auto solver = find_solver("nsgs")->make();
+  SolverOptions on_w = options;
+  on_w.nsgs.use_factors = false;
+  Solution a, b;
+  const SolverReport with_factors = solver->solve(local, options, a);
+  const SolverReport with_w = solver->solve(local, on_w, b);
+  INFO(with_factors.iterations << " sweeps on the factors, " << with_w.iterations << " on W; errors "
+                               << with_factors.error << " and " << with_w.error);
+  REQUIRE(with_w.converged());
+  CHECK(with_factors.converged());
+  CHECK(std::abs(with_factors.iterations - with_w.iterations) <= 1);
+  CHECK((a.r - b.r).norm() <= 1e-6 * b.r.norm());
+  // The reported error is recomputed from W, not from the factors.
+  CHECK(local_error(local, a.r).error == Approx(with_factors.error).epsilon(1e-9).margin(1e-15));
+}
+
+TEST_CASE("nsgs on the factors: a warm start at the solution takes no sweep", "[nsgs][factors]") {
+  const LocalProblem local = reduced("gfc2d_granularflowonwall_00069_00350.hdf5");
+  auto solver = find_solver("nsgs")->make();
+  SolverOptions options;
+  options.tolerance = 1e-8;
+  Solution first, second;
+  REQUIRE(solver->solve(local, options, first).converged());
+  options.warm_start = first.r;
+  const SolverReport report = solver->solve(local, options, second);
+  CHECK(report.converged());
+  CHECK(report.iterations == 0);
+}
+
+TEST_CASE("factors of the wrong shape or with non-finite values are an invalid input", "[nsgs][factors]") {
+  LocalProblem local = reduced("gfc2d_granularflowonwall_00069_00350.hdf5");
+  auto solver = find_solver("nsgs")->make();
+  Solution s;
+  SECTION("G with another number of rows") {
+    local.factors.G = SparseMatrix(local.factors.G.rows() + 1, local.factors.G.cols());
+    const SolverReport report = solver->solve(local, SolverOptions{}, s);
+    CHECK(report.status == SolverStatus::invalid_input);
+    CHECK(report.message.find("factors of W") != std::string::npos);
+  }
+  SECTION("a NaN in H") {
+    local.factors.H.valuePtr()[0] = std::numeric_limits<double>::quiet_NaN();
+    const SolverReport report = solver->solve(local, SolverOptions{}, s);
+    CHECK(report.status == SolverStatus::invalid_input);
+    CHECK(report.message == "the factors of W contain a non-finite value");
+  }
+}
