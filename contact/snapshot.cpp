@@ -201,6 +201,7 @@ void write_contents(const Writer& out, const Simulation& simulation, const Metad
   out.numbers("/options/gravity", o.gravity.data(), {2});
   out.number("/options/gravity_on", static_cast<int>(o.gravity_on));
   out.number("/options/shortcuts", static_cast<int>(o.shortcuts));
+  out.number("/options/assemble_delassus", static_cast<int>(o.assemble_delassus));
   out.number("/options/gap_term", static_cast<int>(o.gap_term));
   out.number("/options/alert_distance", o.detection.alert_distance);
   out.number("/options/alert_velocity_factor", o.alert_velocity_factor);
@@ -427,6 +428,7 @@ StepOptions read_options(const Reader& in) {
   o.gravity = {gravity[0], gravity[1]};
   o.gravity_on = in.integer("/options/gravity_on", 0, 1) != 0;
   o.shortcuts = in.integer("/options/shortcuts", 0, 1) != 0;
+  o.assemble_delassus = in.exists("/options/assemble_delassus") && in.integer("/options/assemble_delassus", 0, 1) != 0;
   o.gap_term = static_cast<GapTerm>(in.integer("/options/gap_term", 0, 1));
   o.detection.alert_distance = in.number<double>("/options/alert_distance");
   o.alert_velocity_factor = in.number<double>("/options/alert_velocity_factor");

@@ -473,6 +473,7 @@ StepReport Simulation::advance() {
   if (nc == 0) {
     problem_.W.resize(0, 0);
     problem_.factors = DelassusFactors{};
+    delassus_pending_ = false;
     problem_.q.resize(0);
     solution_.r.resize(0);
     solution_.u.resize(0);
@@ -481,12 +482,22 @@ StepReport Simulation::advance() {
     report.assembly_seconds = seconds_since(start);
   } else {
     build_contact_operator(d);
-    bool assembled = mass_current_ && assembler_.assemble(H_, f_, w_, problem_.W, problem_.q);
-    // The factors W = H^T M^-1 H for a backend that sweeps on them (nsgs).
-    if (assembled && entry_->uses_factors && solve_options_.nsgs.use_factors)
+    // A backend that sweeps on the factors W = H^T M^-1 H (nsgs) gets them, and W only
+    // when StepOptions::assemble_delassus (else local_problem() assembles it on demand).
+    const bool factored = entry_->uses_factors && solve_options_.nsgs.use_factors;
+    const bool skip_w = factored && !options_.assemble_delassus;
+    bool assembled = mass_current_;
+    if (assembled && skip_w) {
+      problem_.W.resize(0, 0);
+      assembled = assembler_.assemble_free_velocity(H_, f_, w_, problem_.q);
+    } else if (assembled) {
+      assembled = assembler_.assemble(H_, f_, w_, problem_.W, problem_.q);
+    }
+    if (assembled && factored)
       assembled = assembler_.factor(H_, problem_.factors);
     else
       problem_.factors = DelassusFactors{};
+    delassus_pending_ = assembled && skip_w;
     report.assembly_seconds = seconds_since(start);
     start = Clock::now();
     if (!assembled) {
@@ -521,6 +532,16 @@ StepReport Simulation::advance() {
   return report;
 }
 
+const LocalProblem& Simulation::local_problem() const {
+  if (delassus_pending_) {
+    Vector q;
+    if (!assembler_.assemble(H_, f_, w_, problem_.W, q))
+      throw std::logic_error("Simulation::local_problem: Delassus assembly failed: " + assembler_.message());
+    delassus_pending_ = false;
+  }
+  return problem_;
+}
+
 void Simulation::contact_forces(BodyForces& out) const {
   nscd::contact_forces(bodies_, contacts_, options_.time_step, out);
 }
@@ -530,16 +551,17 @@ void Simulation::dump_step(const std::string& path) const {
   file.kind = FclibKind::local;
   LocalProblem& local = file.local;
   Solution solution;
-  const int nc = problem_.contacts();
-  if (problem_.dimension == 2) {
-    local = problem_;
+  const LocalProblem& problem = local_problem();  // W assembled
+  const int nc = problem.contacts();
+  if (problem.dimension == 2) {
+    local = problem;
     solution = solution_;
   } else {
     // d = 1 -> 2: W_NN as it is, W_TT = W_NN per contact, q_T = 0, r_T = u_T = 0.
     std::vector<Eigen::Triplet<double, int>> entries;
-    entries.reserve(static_cast<std::size_t>(problem_.W.nonZeros()) + nc);
-    for (int col = 0; col < problem_.W.outerSize(); ++col)
-      for (SparseMatrix::InnerIterator it(problem_.W, col); it; ++it) {
+    entries.reserve(static_cast<std::size_t>(problem.W.nonZeros()) + nc);
+    for (int col = 0; col < problem.W.outerSize(); ++col)
+      for (SparseMatrix::InnerIterator it(problem.W, col); it; ++it) {
         entries.emplace_back(2 * static_cast<int>(it.row()), 2 * col, it.value());
         if (it.row() == col) entries.emplace_back(2 * col + 1, 2 * col + 1, it.value());
       }
@@ -547,11 +569,11 @@ void Simulation::dump_step(const std::string& path) const {
     local.W.resize(2 * nc, 2 * nc);
     local.W.setFromTriplets(entries.begin(), entries.end());
     local.q = Vector::Zero(2 * nc);
-    local.mu = problem_.mu;
+    local.mu = problem.mu;
     solution.r = Vector::Zero(2 * nc);
     solution.u = Vector::Zero(2 * nc);
     for (int a = 0; a < nc; ++a) {
-      local.q[2 * a] = problem_.q[a];
+      local.q[2 * a] = problem.q[a];
       solution.r[2 * a] = solution_.r[a];
       solution.u[2 * a] = solution_.u[a];
     }
@@ -563,18 +585,18 @@ void Simulation::dump_step(const std::string& path) const {
               << " bodies";
   local.info.title = "nscd time step";
   local.info.description = description.str();
-  local.info.math_info = problem_.dimension == 2
+  local.info.math_info = problem.dimension == 2
                              ? "Moreau-Jean step: W = H^T M^-1 H, q = H^T v_free + w (formulation.md 1-2)"
                              : "Moreau-Jean step solved normal-only (mu = 0); tangential rows decoupled: W_TT = W_NN, "
                                "q_T = 0 (formulation.md 1-2)";
   // The step's warm start (the previous step's impulses matched by contact identity) as
   // /guesses/1, so that a bench run on the file can start where the engine started.
-  if (solve_options_.warm_start.size() == problem_.size() && nc > 0) {
+  if (solve_options_.warm_start.size() == problem.size() && nc > 0) {
     Solution guess;
     guess.r = Vector::Zero(local.size());
     for (int a = 0; a < nc; ++a)
-      for (int i = 0; i < problem_.dimension; ++i)
-        guess.r[2 * a + i] = solve_options_.warm_start[problem_.dimension * a + i];
+      for (int i = 0; i < problem.dimension; ++i)
+        guess.r[2 * a + i] = solve_options_.warm_start[problem.dimension * a + i];
     guess.u = local.W * guess.r + local.q;
     file.guesses.push_back(std::move(guess));
   }

@@ -92,6 +92,11 @@ struct StepOptions {
   SolverOptions solver_options = time_stepping_solver_options();
   FrictionTable friction;
   bool shortcuts = true;                          // take the scene's shortcuts (see the file comment)
+  // W = H^T M^-1 H is assembled every step for a backend that reads it. A backend that
+  // sweeps on the factors H, M^-1 H (nsgs with nsgs.use_factors) does not: W is then
+  // assembled only when asked for (local_problem(), dump_step()), unless this is true.
+  // The steps are the same either way (those iterates never read W).
+  bool assemble_delassus = false;
 
   // Empty if valid, else one line naming the option and what is wrong.
   std::string validate() const;
@@ -176,7 +181,8 @@ class Simulation {
 
   // The last step's local problem (d = 1 or 2; empty before the first step) and its
   // solution (r, u).
-  const LocalProblem& local_problem() const { return problem_; }
+  // W is assembled here if the step did not need it (StepOptions::assemble_delassus).
+  const LocalProblem& local_problem() const;
   const Solution& local_solution() const { return solution_; }
   // Writes the last step's local problem with its solution as an FCLIB file (atomic), and
   // the step's warm start as /guesses/1.
@@ -209,7 +215,10 @@ class Simulation {
   const SolverEntry* entry_ = nullptr;
   std::unique_ptr<Solver> solver_;
   ContactDetector detector_;
-  DelassusAssembler assembler_;
+  // mutable: local_problem() const assembles the last step's W on demand (a cache of
+  // H_, f_, w_ and the factorisation of M, all unchanged until the next step).
+  mutable DelassusAssembler assembler_;
+  mutable bool delassus_pending_ = false;  // problem_.W is not assembled yet
 
   // Scratch, reused from step to step (indexed 3 b + k for body b's DOF k).
   std::vector<int> unknown_of_;        // index among the unknowns, or -1
@@ -222,7 +231,7 @@ class Simulation {
   bool mass_current_ = false;          // M_ and its factorisation match inverse_mass_
   SparseMatrix M_, H_;
   Vector f_, w_;
-  LocalProblem problem_;
+  mutable LocalProblem problem_;
   Solution solution_;
   SolverOptions solve_options_;        // options_.solver_options plus the step's warm start
 

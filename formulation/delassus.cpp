@@ -581,6 +581,23 @@ bool DelassusAssembler::assemble(const SparseMatrix& H_in, const Vector& f, cons
   return true;
 }
 
+bool DelassusAssembler::assemble_free_velocity(const SparseMatrix& H, const Vector& f, const Vector& w, Vector& q) {
+  Impl& s = *impl_;
+  if (!s.factorized) return s.fail("no valid factorization of M: factorize() first");
+  const Eigen::Index n = s.mass_pattern.rows;
+  if (H.rows() != n) return s.fail("H has " + std::to_string(H.rows()) + " rows, M has " + std::to_string(n));
+  if (f.size() != n)
+    return s.fail("f has size " + std::to_string(f.size()) + ", M has " + std::to_string(n) + " rows");
+  if (w.size() != H.cols())
+    return s.fail("w has size " + std::to_string(w.size()) + ", H has " + std::to_string(H.cols()) + " columns");
+  Vector minv_f;
+  s.solve_mass(f, minv_f);
+  q.noalias() = H.transpose() * minv_f;
+  q += w;
+  s.message.clear();
+  return true;
+}
+
 // G_j = sum over the blocks b touched by H_j of M_b^-1 H_b,j: the rows of G_j are
 // those of the blocks touched (H_j's rows are sorted and blocks are intervals, so
 // each block is met once, in order).

@@ -44,6 +44,10 @@ class DelassusAssembler {
   bool assemble(const SparseMatrix& H, const Vector& f, const Vector& w,
                 SparseMatrix& W, Vector& q);
 
+  // q = H^T M^-1 f + w alone (assemble() without W), with M from the last factorize().
+  // Returns false (see message()) on inconsistent sizes.
+  bool assemble_free_velocity(const SparseMatrix& H, const Vector& f, const Vector& w, Vector& q);
+
   // The factors W = H^T G, G = M^-1 H (problem.hpp), with M from the last factorize().
   // Only for a block-diagonal M (block_diagonal()); returns false otherwise, or on
   // inconsistent sizes (see message()), and leaves `factors` empty.

@@ -45,8 +45,16 @@ NaturalMap natural_map_residual(int d, const Vector& mu, const Vector& r, const 
   return d == 2 ? natural_map_fixed<2>(mu, r, u) : natural_map_fixed<3>(mu, r, u);
 }
 
+Vector local_velocities(const LocalProblem& problem, const Vector& r) {
+  if (problem.W.rows() == 0 && !problem.factors.empty()) {
+    const Vector v = problem.factors.G * r;
+    return problem.factors.H.transpose() * v + problem.q;
+  }
+  return problem.W * r + problem.q;
+}
+
 ErrorMeasure local_error(const LocalProblem& problem, const Vector& r) {
-  const Vector u = problem.W * r + problem.q;
+  const Vector u = local_velocities(problem, r);
   return local_error(problem, r, u);
 }
 

@@ -25,7 +25,11 @@ struct NaturalMap {
 };
 NaturalMap natural_map_residual(int d, const Vector& mu, const Vector& r, const Vector& u);
 
-// err for a local problem at r, with u = W r + q computed here.
+// u = W r + q, or H^T (G r) + q when W is not assembled and the problem carries its
+// factors (LocalProblem::factors).
+Vector local_velocities(const LocalProblem& problem, const Vector& r);
+
+// err for a local problem at r, with u = W r + q computed here (local_velocities).
 ErrorMeasure local_error(const LocalProblem& problem, const Vector& r);
 // err for a local problem at (r, u) as given (u is trusted to be W r + q).
 ErrorMeasure local_error(const LocalProblem& problem, const Vector& r, const Vector& u);

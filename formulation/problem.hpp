@@ -46,8 +46,9 @@ struct LocalProblem {
   Vector mu;                // friction coefficient per contact, nc
   ProblemInfo info;
   // Optional: W = factors.H^T factors.G (set by the time stepper and by
-  // DelassusAssembler::reduce for a block-diagonal M). W remains the operator every
-  // backend may read; the factors must describe the same W (up to round-off).
+  // DelassusAssembler::reduce for a block-diagonal M); they must describe the same W
+  // (up to round-off). W may then be left unassembled (0 x 0): only a backend that
+  // sweeps on the factors (SolverEntry::uses_factors) accepts such a problem.
   DelassusFactors factors;
 
   int contacts() const { return static_cast<int>(mu.size()); }

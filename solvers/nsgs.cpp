@@ -321,7 +321,13 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
 template <int D>
 SolverReport solve_dimension(const LocalProblem& problem, const SolverOptions& options, Solution& solution,
                              SolverReport report) {
-  if (options.nsgs.use_factors && !problem.factors.empty()) {
+  const bool assembled = problem.W.rows() == problem.size();
+  if (!assembled && !options.nsgs.use_factors) {
+    report.status = SolverStatus::invalid_input;
+    report.message = "nsgs.use_factors is off but W is not assembled (the problem carries only its factors)";
+    return report;
+  }
+  if ((options.nsgs.use_factors || !assembled) && !problem.factors.empty()) {
     Factored<D> op(problem.factors, problem.contacts());
     return solve_fixed<D>(problem, options, op, solution, std::move(report));
   }

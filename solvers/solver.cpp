@@ -68,7 +68,7 @@ bool check_inputs(const LocalProblem& p, const SolverOptions& options, SolverRep
   const int m = p.size();
   if (p.dimension < 1 || p.dimension > 3)
     msg << "contact dimension must be 1 (normal only), 2 or 3 (got " << p.dimension << ")";
-  else if (p.W.rows() != m || p.W.cols() != m)
+  else if ((p.W.rows() != m || p.W.cols() != m) && !(p.W.size() == 0 && !p.factors.empty()))
     msg << "W is " << p.W.rows() << " x " << p.W.cols() << ", expected " << m << " x " << m;
   else if (p.q.size() != m)
     msg << "q has " << p.q.size() << " entries, expected " << m;
@@ -96,8 +96,11 @@ bool check_inputs(const LocalProblem& p, const SolverOptions& options, SolverRep
   std::string text = msg.str();
   if (text.empty()) text = options.validate(m);
   if (text.empty() && !report.solver.empty())
-    if (const SolverEntry* entry = find_solver(report.solver))
+    if (const SolverEntry* entry = find_solver(report.solver)) {
       text = unsupported_reason(*entry, p.dimension, p.contacts());
+      if (text.empty() && m > 0 && p.W.size() == 0 && !entry->uses_factors)
+        text = entry->name + " needs W assembled (the problem carries only its factors H^T G)";
+    }
   if (text.empty()) return true;
   report.status = SolverStatus::invalid_input;
   report.message = text;
@@ -107,7 +110,7 @@ bool check_inputs(const LocalProblem& p, const SolverOptions& options, SolverRep
 void finish_local_solve(const LocalProblem& problem, const SolverOptions& options, const Vector& best_r,
                         Solution& solution, SolverReport& report) {
   solution.r = best_r;
-  solution.u = problem.W * best_r + problem.q;
+  solution.u = local_velocities(problem, best_r);
   const ErrorMeasure e = local_error(problem, solution.r, solution.u);
   report.error = e.error;
   report.max_contact_error = e.max_contact;

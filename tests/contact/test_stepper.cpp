@@ -360,3 +360,40 @@ TEST_CASE("seconds per step of a small packing", "[.][timing]") {
               sum.assembly_seconds / steps, sum.solve_seconds / steps, sum.update_seconds / steps,
               static_cast<double>(iterations) / steps);
 }
+
+// nsgs sweeps on the factors H, M^-1 H: W is not assembled during the steps
+// (StepOptions::assemble_delassus = false), only on demand, and the steps are the same.
+TEST_CASE("W assembled on demand: the same steps as assembling it every step", "[stepper][factors]") {
+  const double R = 0.01;
+  const bool frictionless = GENERATE(true, false);
+  INFO("frictionless " << frictionless);
+  const Bodies bodies = falling_packing(5, 4, R, true);
+  StepOptions options;
+  options.detection.alert_distance = 0.2 * R;
+  if (frictionless) options.friction.set(0, 0, 0.0);
+  StepOptions every_step = options;
+  every_step.assemble_delassus = true;
+  StepOptions on_w = every_step;
+  on_w.solver_options.nsgs.use_factors = false;
+  Simulation lazy(bodies, options), eager(bodies, every_step), rows(bodies, on_w);
+  for (int n = 0; n < 800; ++n) {
+    const StepReport a = lazy.step(), b = eager.step();
+    rows.step();
+    REQUIRE(a.solver.converged());
+    REQUIRE(a.solver.iterations == b.solver.iterations);
+  }
+  // Not reading W changes nothing (bitwise): the iterates never read it.
+  CHECK(max_position_difference(lazy.bodies(), eager.bodies()) == 0.0);
+  // Sweeping on W's rows gives the same steps to round-off.
+  CHECK(max_position_difference(lazy.bodies(), rows.bodies()) <= 1e-9 * R);
+  // On demand, W is the assembled H^T M^-1 H of the last step.
+  const LocalProblem& problem = lazy.local_problem();
+  const LocalProblem& reference = eager.local_problem();
+  REQUIRE(problem.contacts() > 20);
+  REQUIRE(problem.W.rows() == reference.W.rows());
+  CHECK((Eigen::MatrixXd(problem.W) - Eigen::MatrixXd(reference.W)).norm() == 0.0);
+  CHECK((problem.q - reference.q).norm() == 0.0);
+  const SparseMatrix HtG = SparseMatrix(problem.factors.H.transpose()) * problem.factors.G;
+  CHECK((Eigen::MatrixXd(HtG) - Eigen::MatrixXd(problem.W)).cwiseAbs().maxCoeff() <=
+        1e-12 * Eigen::MatrixXd(problem.W).cwiseAbs().maxCoeff());
+}

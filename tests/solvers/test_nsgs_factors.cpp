@@ -83,3 +83,34 @@ TEST_CASE("factors of the wrong shape or with non-finite values are an invalid i
     CHECK(report.message == "the factors of W contain a non-finite value");
   }
 }
+
+TEST_CASE("a problem given by its factors only: nsgs solves it, backends that read W refuse it", "[nsgs][factors]") {
+  const LocalProblem full = reduced("gfc2d_granularflowonwall_00069_00350.hdf5");
+  LocalProblem factors_only = full;
+  factors_only.W.resize(0, 0);
+  SolverOptions options;
+  options.tolerance = 1e-8;
+  Solution a, b;
+  const SolverReport with_w = find_solver("nsgs")->make()->solve(full, options, a);
+  const SolverReport without = find_solver("nsgs")->make()->solve(factors_only, options, b);
+  REQUIRE(with_w.converged());
+  CHECK(without.converged());
+  CHECK(without.iterations == with_w.iterations);
+  CHECK((b.r - a.r).norm() == 0.0);
+  CHECK((b.u - (full.W * b.r + full.q)).norm() <= 1e-12 * full.q.norm());
+  CHECK(local_error(full, b.r).error == Approx(without.error).epsilon(1e-6).margin(1e-15));
+
+  SolverOptions on_w = options;
+  on_w.nsgs.use_factors = false;
+  const SolverReport refused = find_solver("nsgs")->make()->solve(factors_only, on_w, b);
+  CHECK(refused.status == SolverStatus::invalid_input);
+  CHECK(refused.message.find("W is not assembled") != std::string::npos);
+  for (const SolverEntry& entry : solver_registry()) {
+    if (entry.uses_factors) continue;
+    INFO(entry.name);
+    Solution s;
+    const SolverReport report = entry.make()->solve(factors_only, options, s);
+    CHECK(report.status == SolverStatus::invalid_input);
+    CHECK(report.message == entry.name + " needs W assembled (the problem carries only its factors H^T G)");
+  }
+}
