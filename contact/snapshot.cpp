@@ -222,6 +222,8 @@ void write_contents(const Writer& out, const Simulation& simulation, const Metad
   out.number("/options/nsgs_projection_steps", s.nsgs.projection_steps);
   out.number("/options/nsgs_predict_check", s.nsgs.predict_check ? 1 : 0);
   out.number("/options/nsgs_use_factors", s.nsgs.use_factors ? 1 : 0);
+  out.number("/options/nsgs_anderson_memory", s.nsgs.anderson_memory);
+  out.number("/options/nsgs_anderson_restart_growth", s.nsgs.anderson_restart_growth);
   const hsize_t g = static_cast<hsize_t>(o.friction.groups);
   out.numbers("/options/friction", o.friction.mu.data(), {g, g});
 
@@ -454,6 +456,11 @@ StepOptions read_options(const Reader& in) {
   // Absent in snapshots written before the predicted checks existed: none.
   s.nsgs.predict_check = in.exists("/options/nsgs_predict_check") && in.integer("/options/nsgs_predict_check", 0, 1) != 0;
   s.nsgs.use_factors = in.exists("/options/nsgs_use_factors") && in.integer("/options/nsgs_use_factors", 0, 1) != 0;
+  // Snapshots written before Anderson acceleration ran plain Gauss-Seidel.
+  s.nsgs.anderson_memory =
+      in.exists("/options/nsgs_anderson_memory") ? static_cast<int>(in.integer("/options/nsgs_anderson_memory", 0, 1000)) : 0;
+  if (in.exists("/options/nsgs_anderson_restart_growth"))
+    s.nsgs.anderson_restart_growth = in.number<double>("/options/nsgs_anderson_restart_growth");
   const std::vector<hsize_t> dims = in.shape("/options/friction", H5T_FLOAT);
   if (dims.size() != 2 || dims[0] != dims[1] || dims[0] < 1)
     in.fail("/options/friction", "expected a square groups x groups table");

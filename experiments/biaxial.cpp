@@ -57,6 +57,7 @@ BiaxialParameters BiaxialParameters::from_config(Config& c) {
   p.solver = c.text("solver", p.solver);
   p.tolerance = c.real("tolerance", p.tolerance);
   p.max_iterations = c.integer("max_iterations", p.max_iterations);
+  p.anderson_memory = c.integer("anderson_memory", p.anderson_memory);
   p.alert_fraction = c.real("alert_fraction", p.alert_fraction);
   p.overlap_correction = c.real("overlap_correction", p.overlap_correction);
   p.wall_mass_ratio = c.real("wall_mass_ratio", p.wall_mass_ratio);
@@ -102,6 +103,7 @@ std::string BiaxialParameters::validate() const {
   else if (!(overlap_correction >= 0.0 && overlap_correction <= 1.0)) m << "overlap_correction must be in [0, 1]";
   else if (!find_solver(solver)) m << "solver: unknown backend '" << solver << "' (known: " << solver_names() << ")";
   else if (max_iterations < 1) m << "max_iterations must be >= 1";
+  else if (anderson_memory < 0) m << "anderson_memory must be >= 0 (got " << anderson_memory << ")";
   else if (compaction_check_every < 1 || compaction_max_steps < 1) m << "compaction_check_every and compaction_max_steps must be >= 1";
   else if (series_every < 1 || checkpoint_every < 1) m << "series_every and checkpoint_every must be >= 1";
   return m.str();
@@ -203,6 +205,7 @@ StepOptions biaxial_step_options(const BiaxialParameters& p) {
   o.solver = p.solver;
   o.solver_options.tolerance = p.tolerance;
   o.solver_options.max_iterations = p.max_iterations;
+  o.solver_options.nsgs.anderson_memory = p.anderson_memory;
   // The error check costs a W r product: at least every 25 sweeps, and when nsgs predicts
   // convergence (SolverOptions::Nsgs::predict_check).
   o.solver_options.check_every = 25;

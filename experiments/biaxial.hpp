@@ -45,6 +45,7 @@ struct BiaxialParameters {
   std::string solver = "nsgs";
   double tolerance = 1e-4;             // err of formulation.md §4 per step
   int max_iterations = 2000;           // per step
+  int anderson_memory = 2;             // nsgs: Anderson acceleration memory (SolverOptions::Nsgs), 0 = off
   double alert_fraction = 0.2;         // alert distance / r_min
   double overlap_correction = 0.05;    // fraction of an overlap removed per step (StepOptions)
   double wall_mass_ratio = 1.0;        // wall mass / (mean particle mass * sqrt(N))

@@ -23,6 +23,8 @@ const std::vector<cli::OptionSpec>& solve_options() {
       {"out", true, "write the problem and its /solution as an FCLIB file", "FILE.hdf5"},
       {"history", true, "write the history as CSV: iteration,seconds,error", "FILE.csv"},
       {"relaxation", true, "nsgs: over-relaxation omega in (0, 2) (default 1)", "W"},
+      {"anderson", true, "nsgs: Anderson acceleration memory, sweeps (default 0: off)", "M"},
+      {"anderson-growth", true, "nsgs: clear the Anderson memory when the sweep change grows this many times (default 2)", "G"},
       {"sweep", true, "nsgs: forward | backward | symmetric | shuffled (default forward)", "ORDER"},
       {"seed", true, "nsgs: seed of the shuffled sweep (default 1)", "S"},
       {"skip-after", true, "nsgs: skip a contact whose impulse stayed 0 for K updates (default 0: never)", "K"},
@@ -70,6 +72,8 @@ int solve_command(int argc, char** argv) {
   options.time_limit = args.positive("time-limit", options.time_limit);
   options.check_every = args.integer("check-every", options.check_every, 1);
   options.nsgs.relaxation = args.real("relaxation", options.nsgs.relaxation);
+  options.nsgs.anderson_memory = args.integer("anderson", 0, 0);
+  options.nsgs.anderson_restart_growth = args.real("anderson-growth", options.nsgs.anderson_restart_growth);
   options.nsgs.sweep = parse_sweep(args.text("sweep", "forward"));
   options.nsgs.seed = static_cast<std::uint64_t>(args.integer("seed", 1, 0));
   options.nsgs.skip_after = args.integer("skip-after", 0, 0);

@@ -27,6 +27,7 @@
 #include "solvers/monitor.hpp"
 
 #include <algorithm>
+#include <memory>
 #include <numeric>
 #include <random>
 
@@ -229,6 +230,68 @@ struct NsgsWork {
   }
 };
 
+// Anderson acceleration (type II; Walker & Ni 2011, SIAM J. Numer. Anal. 49(4)) of the
+// sweep map S (one sweep: r -> S(r)), on the residual f = D (S(r) - r), D = diag(W)
+// (velocity units, so that contacts of different compliance weigh alike):
+//   gamma = argmin ||f_k - dF gamma||_2 ,   r_{k+1} = P_K(S(r_k) - dG gamma)
+// dF, dG: the last m differences of f and of S(r); P_K: per-contact projection on the
+// friction cone (formulation.md §3) keeps the iterate admissible. The memory is cleared
+// when ||f|| grows more than `growth` times from one sweep to the next (the active set
+// changed: the differences no longer describe the map).
+template <int D>
+struct Anderson {
+  int memory;
+  double growth;
+  Vector weight;                 // d*nc: diag(W)
+  Eigen::MatrixXd dF, dG;        // d*nc x memory, a ring of columns
+  Vector f, f_prev, g_prev;
+  int count = 0, head = 0;
+  bool has_prev = false;
+  double f_prev_norm = 0.0;
+  int restarts = 0;
+
+  Anderson(int m, double grow, Vector w) : memory(m), growth(grow), weight(std::move(w)) {
+    const Eigen::Index n = weight.size();
+    dF.resize(n, m);
+    dG.resize(n, m);
+    f.resize(n);
+  }
+  // r_before: the iterate the sweep started from; r: S(r_before), replaced by r_{k+1}.
+  // Returns true when r was changed (accelerated).
+  bool step(const Vector& r_before, Vector& r, const Vector& mu) {
+    f = weight.cwiseProduct(r - r_before);
+    const double f_norm = f.norm();
+    if (has_prev) {
+      if (f_norm > growth * f_prev_norm) {
+        count = head = 0;
+        ++restarts;
+      } else {
+        dF.col(head) = f - f_prev;
+        dG.col(head) = r - g_prev;
+        head = (head + 1) % memory;
+        count = std::min(count + 1, memory);
+      }
+    }
+    f_prev = f;
+    g_prev = r;
+    f_prev_norm = f_norm;
+    has_prev = true;
+    if (count == 0) return false;
+    // Normal equations of the small least-squares problem, with a relative Tikhonov
+    // term against the near-dependence of successive differences.
+    const auto A = dF.leftCols(count);
+    Eigen::MatrixXd normal = A.transpose() * A;
+    const double ridge = 1e-12 * normal.diagonal().maxCoeff();
+    normal.diagonal().array() += ridge > 0.0 ? ridge : 1e-300;
+    const Vector gamma = normal.ldlt().solve(A.transpose() * f);
+    if (!gamma.allFinite()) return false;
+    r.noalias() -= dG.leftCols(count) * gamma;
+    const int nc = static_cast<int>(mu.size());
+    for (int a = 0; a < nc; ++a) friction_cone_projection<D>(r.data() + a * D, mu[a]);
+    return true;
+  }
+};
+
 template <int D, class Op>
 SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& options, Op& op,
                          Solution& solution, SolverReport report) {
@@ -274,10 +337,23 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
     return monitor.record(iteration, e);
   };
 
+  std::unique_ptr<Anderson<D>> anderson;
+  Vector r_before;
+  if (options.nsgs.anderson_memory > 0) {
+    Vector weight(m);
+    for (int a = 0; a < nc; ++a) {
+      const double* A = op.diagonal_block(a);
+      for (int i = 0; i < D; ++i) weight[a * D + i] = A ? std::abs(A[i * D + i]) : 0.0;
+    }
+    anderson = std::make_unique<Anderson<D>>(options.nsgs.anderson_memory, options.nsgs.anderson_restart_growth,
+                                             std::move(weight));
+  }
+
   bool stopped = evaluate(0);
   int iteration = 0;
   while (!stopped && iteration < options.max_iterations) {
     work.change_sq = 0.0;
+    if (anderson) r_before = r;
     switch (options.nsgs.sweep) {
       case SweepOrder::forward:
         for (int a = 0; a < nc; ++a) work.visit(a, r.data(), iteration);
@@ -295,6 +371,7 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
         break;
     }
     ++iteration;
+    if (anderson && anderson->step(r_before, r, problem.mu)) op.restart(r.data());
     last_estimate = scale > 0.0 ? std::sqrt(work.change_sq) / scale : 0.0;
     // Evaluate when the prediction reaches the tolerance, and to recalibrate kappa after
     // the first sweep and whenever the estimate has fallen a decade since the last one.

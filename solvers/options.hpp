@@ -68,6 +68,12 @@ struct SolverOptions {
     // cheaper when a contact's row of W is longer than its columns of H and G
     // (dense packings). Without factors nsgs sweeps on W.
     bool use_factors = true;
+    // Anderson acceleration of the sweeps (nsgs.cpp): each sweep's result is mixed with
+    // the last anderson_memory ones, then projected on the cones. 0 = off (plain
+    // Gauss-Seidel). The memory is cleared when the sweep change grows more than
+    // anderson_restart_growth times from one sweep to the next (1: whenever it grows).
+    int anderson_memory = 2;               // sweeps, >= 0
+    double anderson_restart_growth = 1.0;  // dimensionless, >= 1
   } nsgs;
 
   // fb-newton: semismooth Newton on the Fischer-Burmeister function (solvers/fb_newton.cpp).

@@ -93,6 +93,10 @@ TEST_CASE("a snapshot round-trips state, contacts, options, history and metadata
   options.gap_term = GapTerm::signed_gap;
   options.solver_options.tolerance = 1e-7;
   options.solver_options.nsgs.sweep = SweepOrder::symmetric;
+  options.solver_options.nsgs.anderson_memory = 4;
+  options.solver_options.nsgs.anderson_restart_growth = 1.5;
+  options.solver_options.nsgs.use_factors = false;
+  options.assemble_delassus = true;
   options.friction.set(2, 2, 0.7);
   Bodies bodies = mixed_packing();
   bodies.control[1][0] = DofControl::free;
@@ -145,6 +149,10 @@ TEST_CASE("a snapshot round-trips state, contacts, options, history and metadata
   CHECK(o.solver_options.tolerance == options.solver_options.tolerance);
   CHECK(o.solver_options.max_iterations == options.solver_options.max_iterations);
   CHECK(o.solver_options.nsgs.sweep == SweepOrder::symmetric);
+  CHECK(o.solver_options.nsgs.anderson_memory == 4);
+  CHECK(o.solver_options.nsgs.anderson_restart_growth == 1.5);
+  CHECK(o.solver_options.nsgs.use_factors == false);
+  CHECK(o.assemble_delassus == true);
   CHECK(o.solver_options.record_history == false);
   CHECK(o.friction.groups == 3);
   CHECK(o.friction.mu == options.friction.mu);

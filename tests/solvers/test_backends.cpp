@@ -168,6 +168,12 @@ TEST_CASE("options validate() names the option", "[options]") {
   o = SolverOptions{};
   o.nsgs.relaxation = 2.5;
   CHECK_THAT(o.validate(), Catch::Matchers::Contains("relaxation"));
+  o = SolverOptions{};
+  o.nsgs.anderson_memory = -1;
+  CHECK(o.validate() == "nsgs.anderson_memory must be >= 0 (got -1)");
+  o = SolverOptions{};
+  o.nsgs.anderson_restart_growth = 0.5;
+  CHECK(o.validate() == "nsgs.anderson_restart_growth must be >= 1 (got 0.5)");
 }
 
 TEST_CASE("backends with normal-only support solve a frictionless LCP (d = 1)", "[backends]") {

@@ -28,7 +28,7 @@ LocalProblem reduced(const std::string& name) {
 TEST_CASE("nsgs on the factors of W: the same sweeps and impulses as on W", "[nsgs][factors]") {
   const std::string name = GENERATE(as<std::string>{}, "Box_Stacks-i0122-82-5.hdf5",
                                     "gfc2d_granularflowonwall_00069_00350.hdf5");
-  const int variant = GENERATE(0, 1, 2, 3);
+  const int variant = GENERATE(0, 1, 2, 3, 4);
   INFO(name << ", variant " << variant);
   const LocalProblem local = reduced(name);
   SolverOptions options;
@@ -37,6 +37,7 @@ TEST_CASE("nsgs on the factors of W: the same sweeps and impulses as on W", "[ns
   if (variant == 1) options.nsgs.relaxation = 1.2;
   if (variant == 2) options.nsgs.skip_after = 3;
   if (variant == 3) options.nsgs.sweep = SweepOrder::symmetric;
+  if (variant == 4) options.nsgs.anderson_memory = 0;  // plain Gauss-Seidel
   auto solver = find_solver("nsgs")->make();
   SolverOptions on_w = options;
   on_w.nsgs.use_factors = false;
