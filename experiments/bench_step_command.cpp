@@ -3,15 +3,26 @@
 // cost of the general path against the scene's shortcuts (mu = 0, disks).
 //
 //   nscd bench-step [--particles 500,2000,8000] [--eta 0.4] [--steps 200] [--solver nsgs]
+//   nscd bench-step --from RUN,... [--steps 200]
 //
 // Each packing is deposited, inscribed with RCR, compacted under sigma0 for a fixed
-// number of steps (not timed), then stepped with friction 0.5 (timed).
+// number of steps (not timed), then stepped with friction 0.5 (timed). With --from, the
+// timed steps are instead the first steps of the biaxial shear of each run folder
+// (nscd biaxial --out RUN): its compacted packing RUN/snapshots/compacted.h5 (at
+// equilibrium under sigma0 by the driver's criteria, friction on, top wall moving),
+// stepped as the driver steps it: the paper's workload, at the same state for every size.
 
 #include "experiments/bench_step_command.hpp"
 
+#include "contact/snapshot.hpp"
 #include "contact/stepper.hpp"
+#include "experiments/analysis.hpp"
 #include "experiments/biaxial.hpp"
 #include "experiments/cli.hpp"
+#include "experiments/config.hpp"
+
+#include <filesystem>
+#include <optional>
 
 #include <cmath>
 #include <cstdio>
@@ -29,6 +40,8 @@ const std::vector<cli::OptionSpec>& bench_step_options() {
       {"settle", true, "untimed compaction steps before timing (default 2000)", "N"},
       {"solver", true, "backend (default nsgs)", "NAME"},
       {"tol", true, "solver tolerance (default 1e-4)", "T"},
+      {"anderson", true, "nsgs Anderson memory (default: the solver default, 2; 0 = plain Gauss-Seidel)", "M"},
+      {"from", true, "biaxial run folders: time the first shear steps from their compacted packings", "RUN,..."},
       {"help", false, "show this help"},
   };
   return specs;
@@ -50,6 +63,54 @@ struct Totals {
     ++steps;
   }
 };
+
+const char* kHeader = "%9s %9s %12s %9s %9s %9s %9s %10s %12s\n";
+
+void print_row(int n, const Totals& t) {
+  const double per = t.total() / t.steps / n;
+  std::printf("%9d %9.0f %12.3e %9.1f %9.1f %9.1f %9.1f %10.1f %11.0fx\n", n, double(t.contacts) / t.steps, per,
+              100 * t.detection / t.total(), 100 * t.assembly / t.total(), 100 * t.solve / t.total(),
+              100 * t.update / t.total(), double(t.iterations) / t.steps, 5e-4 / per);
+}
+
+// The biaxial shear from RUN/snapshots/compacted.h5: the right wall pushed by sigma0
+// times the current height (RUN/parameters.toml), the top wall at its imposed velocity.
+int bench_shear(const std::vector<std::string>& runs, int steps, int anderson) {
+  namespace fs = std::filesystem;
+  std::printf("Biaxial shear from compacted packings, %d timed steps each\n\n", steps);
+  std::printf(kHeader, "particles", "contacts", "s/particle", "detect%", "assembly%", "solve%", "update%", "iter/step",
+              "vs LMGC90*");
+  for (const std::string& run : runs) {
+    const std::string snapshot = (fs::path(run) / "snapshots" / "compacted.h5").string();
+    const std::string parameters = (fs::path(run) / "parameters.toml").string();
+    if (!fs::exists(snapshot)) throw cli::UsageError("option --from: " + snapshot + " does not exist");
+    if (!fs::exists(parameters)) throw cli::UsageError("option --from: " + parameters + " does not exist");
+    Config config;
+    config.read_file(parameters);
+    const BiaxialParameters p = BiaxialParameters::from_config(config);
+    std::optional<Snapshot> read;
+    cli::guard_hdf5_read(snapshot, [&] { read.emplace(read_snapshot(snapshot)); });
+    Simulation sim = std::move(read->simulation);
+    if (anderson >= 0) {
+      StepOptions o = sim.options();
+      o.solver_options.nsgs.anderson_memory = anderson;
+      sim.set_options(o);
+    }
+    const int n = sim.bodies().size();
+    const int right = n - 2;
+    int particles = 0;
+    for (int b = 0; b < n; ++b) particles += sim.bodies().shape[b] != ShapeKind::wall;
+    Totals t;
+    for (int k = 0; k < steps; ++k) {
+      Bodies& b = sim.bodies();
+      if (b.control[right][0] == DofControl::free) b.dof_value[right][0] = -p.sigma0 * box_inner_faces(b).height();
+      t.add(sim.step());
+    }
+    print_row(particles, t);
+  }
+  std::printf("\n* the paper states 5e-4 s per particle per step for LMGC90 (13000 particles, AMD processor).\n");
+  return 0;
+}
 
 // Pushes the right and top walls with sigma0 (the compaction of the biaxial test).
 void push(Simulation& sim, double sigma0) {
@@ -88,12 +149,18 @@ int bench_step_command(int argc, char** argv) {
   const std::string solver = args.text("solver", "nsgs");
   if (!find_solver(solver)) throw cli::UsageError("option --solver: unknown backend '" + solver + "'");
   const double tol = args.positive("tol", 1e-4);
+  const int anderson = args.has("anderson") ? args.integer("anderson", 0, 0) : -1;
+  if (args.has("from")) {
+    for (const char* o : {"particles", "eta", "settle", "solver", "tol"})
+      if (args.has(o))
+        throw cli::UsageError(std::string("option --") + o + ": --from takes the runs' own packings and solver settings");
+    return bench_shear(args.list("from", ""), steps, anderson);
+  }
 
   std::printf("Dense packings of RCR (eta %.2f), friction 0.5, %s to %g, %d timed steps after %d compaction steps\n\n",
               eta, solver.c_str(), tol, steps, settle);
-  std::printf("%9s %9s %12s %9s %9s %9s %9s %10s %12s\n", "particles", "contacts", "s/particle", "detect%",
+  std::printf(kHeader, "particles", "contacts", "s/particle", "detect%",
               "assembly%", "solve%", "update%", "iter/step", "vs LMGC90*");
-  double first_cost = 0.0;
   for (int n : sizes) {
     BiaxialParameters p;
     p.particles = n;
@@ -101,6 +168,7 @@ int bench_step_command(int argc, char** argv) {
     p.solver = solver;
     p.tolerance = tol;
     StepOptions o = biaxial_step_options(p);
+    if (anderson >= 0) o.solver_options.nsgs.anderson_memory = anderson;
     Simulation sim(build_biaxial_scene(p), o);
     for (int k = 0; k < settle; ++k) {
       push(sim, p.sigma0);
@@ -113,11 +181,7 @@ int bench_step_command(int argc, char** argv) {
       push(sim, p.sigma0);
       t.add(sim.step());
     }
-    const double per = t.total() / t.steps / n;
-    if (first_cost == 0.0) first_cost = per;
-    std::printf("%9d %9.0f %12.3e %9.1f %9.1f %9.1f %9.1f %10.1f %11.0fx\n", n, double(t.contacts) / t.steps, per,
-                100 * t.detection / t.total(), 100 * t.assembly / t.total(), 100 * t.solve / t.total(),
-                100 * t.update / t.total(), double(t.iterations) / t.steps, 5e-4 / per);
+    print_row(n, t);
   }
   std::printf("\n* the paper states 5e-4 s per particle per step for LMGC90 (13000 particles, AMD processor).\n");
 
@@ -133,6 +197,7 @@ int bench_step_command(int argc, char** argv) {
   std::vector<double> final_x[2];
   for (int shortcut = 0; shortcut < 2; ++shortcut) {
     StepOptions o = biaxial_step_options(p);
+    if (anderson >= 0) o.solver_options.nsgs.anderson_memory = anderson;
     o.shortcuts = shortcut == 1;
     Simulation sim(build_biaxial_scene(p), o);
     Totals t;

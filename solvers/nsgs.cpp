@@ -67,6 +67,7 @@ struct BlockRows {
   }
   void impulse_changed(int, const double*) {}
   void restart(const double*) {}
+  Vector* velocity() { return nullptr; }  // no state besides r
   // u = W r + q.
   void velocities(const double* r, const Vector& q, Vector& u) {
     W.multiply(r, u.data());
@@ -139,6 +140,7 @@ struct Factored {
       for (int p = go[c]; p < go[c + 1]; ++p) v[gi[p]] += gv[p] * dr[i];
     }
   }
+  Vector* velocity() { return &v; }
   // v = G r from scratch.
   void restart(const double* r) {
     v.setZero();
@@ -237,14 +239,17 @@ struct NsgsWork {
 // dF, dG: the last m differences of f and of S(r); P_K: per-contact projection on the
 // friction cone (formulation.md §3) keeps the iterate admissible. The memory is cleared
 // when ||f|| grows more than `growth` times from one sweep to the next (the active set
-// changed: the differences no longer describe the map).
+// changed: the differences no longer describe the map). With Factored, v = G r is mixed
+// with the same gamma (it is linear in r) and corrected by G_a dr_a where the projection
+// moved r_a: no pass over G.
 template <int D>
 struct Anderson {
   int memory;
   double growth;
   Vector weight;                 // d*nc: diag(W)
   Eigen::MatrixXd dF, dG;        // d*nc x memory, a ring of columns
-  Vector f, f_prev, g_prev;
+  Eigen::MatrixXd dV;            // ndof x memory: the differences of v = G S(r) (Factored only)
+  Vector f, f_prev, g_prev, v_prev;
   int count = 0, head = 0;
   bool has_prev = false;
   double f_prev_norm = 0.0;
@@ -256,9 +261,12 @@ struct Anderson {
     dG.resize(n, m);
     f.resize(n);
   }
-  // r_before: the iterate the sweep started from; r: S(r_before), replaced by r_{k+1}.
-  // Returns true when r was changed (accelerated).
-  bool step(const Vector& r_before, Vector& r, const Vector& mu) {
+  // r_before: the iterate the sweep started from; r: S(r_before), replaced by r_{k+1}
+  // (and op's v kept equal to G r).
+  template <class Op>
+  void step(const Vector& r_before, Vector& r, const Vector& mu, Op& op) {
+    Vector* v = op.velocity();
+    if (v != nullptr && dV.rows() != v->size()) dV.resize(v->size(), memory);
     f = weight.cwiseProduct(r - r_before);
     const double f_norm = f.norm();
     if (has_prev) {
@@ -268,15 +276,17 @@ struct Anderson {
       } else {
         dF.col(head) = f - f_prev;
         dG.col(head) = r - g_prev;
+        if (v != nullptr) dV.col(head) = *v - v_prev;
         head = (head + 1) % memory;
         count = std::min(count + 1, memory);
       }
     }
     f_prev = f;
     g_prev = r;
+    if (v != nullptr) v_prev = *v;
     f_prev_norm = f_norm;
     has_prev = true;
-    if (count == 0) return false;
+    if (count == 0) return;
     // Normal equations of the small least-squares problem, with a relative Tikhonov
     // term against the near-dependence of successive differences.
     const auto A = dF.leftCols(count);
@@ -284,11 +294,23 @@ struct Anderson {
     const double ridge = 1e-12 * normal.diagonal().maxCoeff();
     normal.diagonal().array() += ridge > 0.0 ? ridge : 1e-300;
     const Vector gamma = normal.ldlt().solve(A.transpose() * f);
-    if (!gamma.allFinite()) return false;
+    if (!gamma.allFinite()) return;
     r.noalias() -= dG.leftCols(count) * gamma;
+    if (v != nullptr) v->noalias() -= dV.leftCols(count) * gamma;
     const int nc = static_cast<int>(mu.size());
-    for (int a = 0; a < nc; ++a) friction_cone_projection<D>(r.data() + a * D, mu[a]);
-    return true;
+    for (int a = 0; a < nc; ++a) {
+      double* ra = r.data() + a * D;
+      double before[D];
+      for (int i = 0; i < D; ++i) before[i] = ra[i];
+      friction_cone_projection<D>(ra, mu[a]);
+      double dr[D];
+      bool moved = false;
+      for (int i = 0; i < D; ++i) {
+        dr[i] = ra[i] - before[i];
+        moved = moved || dr[i] != 0.0;
+      }
+      if (moved) op.impulse_changed(a, dr);
+    }
   }
 };
 
@@ -371,7 +393,7 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
         break;
     }
     ++iteration;
-    if (anderson && anderson->step(r_before, r, problem.mu)) op.restart(r.data());
+    if (anderson) anderson->step(r_before, r, problem.mu, op);
     last_estimate = scale > 0.0 ? std::sqrt(work.change_sq) / scale : 0.0;
     // Evaluate when the prediction reaches the tolerance, and to recalibrate kappa after
     // the first sweep and whenever the estimate has fallen a decade since the last one.
