@@ -262,44 +262,69 @@ struct Anderson {
     f.resize(n);
   }
   // r_before: the iterate the sweep started from; r: S(r_before), replaced by r_{k+1}
-  // (and op's v kept equal to G r).
+  // (and op's v kept equal to G r). One fused pass builds f, the new difference columns
+  // and the small normal equations; a second one mixes (the vectors are d*nc long and
+  // each pass costs about a fifth of a sweep).
   template <class Op>
   void step(const Vector& r_before, Vector& r, const Vector& mu, Op& op) {
     Vector* v = op.velocity();
+    const Eigen::Index n = r.size();
     if (v != nullptr && dV.rows() != v->size()) dV.resize(v->size(), memory);
-    f = weight.cwiseProduct(r - r_before);
-    const double f_norm = f.norm();
-    if (has_prev) {
-      if (f_norm > growth * f_prev_norm) {
-        count = head = 0;
-        ++restarts;
-      } else {
-        dF.col(head) = f - f_prev;
-        dG.col(head) = r - g_prev;
-        if (v != nullptr) dV.col(head) = *v - v_prev;
-        head = (head + 1) % memory;
-        count = std::min(count + 1, memory);
-      }
+    if (f_prev.size() != n) {
+      f_prev.setZero(n);
+      g_prev.setZero(n);
     }
-    f_prev = f;
-    g_prev = r;
-    if (v != nullptr) v_prev = *v;
+    // Pass 1: f = D (r - r_before); ||f||; the candidate column f - f_prev, r - g_prev.
+    const bool first = !has_prev;
+    double* df = dF.col(head).data();
+    double* dg = dG.col(head).data();
+    double f_sq = 0.0;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double fi = weight[i] * (r[i] - r_before[i]);
+      f_sq += fi * fi;
+      f[i] = fi;
+      df[i] = fi - f_prev[i];
+      dg[i] = r[i] - g_prev[i];
+      f_prev[i] = fi;
+      g_prev[i] = r[i];
+    }
+    const double f_norm = std::sqrt(f_sq);
+    bool accept = !first;
+    if (accept && f_norm > growth * f_prev_norm) {
+      count = head = 0;
+      ++restarts;
+      accept = false;
+    }
+    if (v != nullptr) {
+      if (accept) dV.col(head) = *v - v_prev;
+      v_prev = *v;
+    }
     f_prev_norm = f_norm;
     has_prev = true;
+    if (accept) {
+      head = (head + 1) % memory;
+      count = std::min(count + 1, memory);
+    }
     if (count == 0) return;
-    // Normal equations of the small least-squares problem, with a relative Tikhonov
+    // gamma = argmin ||f - dF gamma|| by the normal equations, with a relative Tikhonov
     // term against the near-dependence of successive differences.
     const auto A = dF.leftCols(count);
     Eigen::MatrixXd normal = A.transpose() * A;
+    const Vector rhs = A.transpose() * f;
     const double ridge = 1e-12 * normal.diagonal().maxCoeff();
     normal.diagonal().array() += ridge > 0.0 ? ridge : 1e-300;
-    const Vector gamma = normal.ldlt().solve(A.transpose() * f);
+    const Vector gamma = normal.ldlt().solve(rhs);
     if (!gamma.allFinite()) return;
-    r.noalias() -= dG.leftCols(count) * gamma;
+    // Pass 2: r -= dG gamma per contact, projected on K_a; v follows (dV gamma, then G_a
+    // times what the projection moved).
     if (v != nullptr) v->noalias() -= dV.leftCols(count) * gamma;
     const int nc = static_cast<int>(mu.size());
     for (int a = 0; a < nc; ++a) {
       double* ra = r.data() + a * D;
+      for (int j = 0; j < count; ++j) {
+        const double* col = dG.col(j).data() + a * D;
+        for (int i = 0; i < D; ++i) ra[i] -= gamma[j] * col[i];
+      }
       double before[D];
       for (int i = 0; i < D; ++i) before[i] = ra[i];
       friction_cone_projection<D>(ra, mu[a]);

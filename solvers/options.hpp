@@ -72,7 +72,9 @@ struct SolverOptions {
     // the last anderson_memory ones, then projected on the cones. 0 = off (plain
     // Gauss-Seidel). The memory is cleared when the sweep change grows more than
     // anderson_restart_growth times from one sweep to the next (1: whenever it grows).
-    int anderson_memory = 2;               // sweeps, >= 0
+    // Off by default: with it, a resting pyramid of disks solved to 1e-6 per step drifts
+    // by 1e-5 R over 10^4 steps (tests/contact/test_physics.cpp holds 1e-6 R without it).
+    int anderson_memory = 0;               // sweeps, >= 0
     double anderson_restart_growth = 1.0;  // dimensionless, >= 1
   } nsgs;
 

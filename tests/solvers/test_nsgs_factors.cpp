@@ -37,7 +37,7 @@ TEST_CASE("nsgs on the factors of W: the same sweeps and impulses as on W", "[ns
   if (variant == 1) options.nsgs.relaxation = 1.2;
   if (variant == 2) options.nsgs.skip_after = 3;
   if (variant == 3) options.nsgs.sweep = SweepOrder::symmetric;
-  if (variant == 4) options.nsgs.anderson_memory = 0;  // plain Gauss-Seidel
+  if (variant == 4) options.nsgs.anderson_memory = 2;  // Anderson acceleration
   auto solver = find_solver("nsgs")->make();
   SolverOptions on_w = options;
   on_w.nsgs.use_factors = false;
