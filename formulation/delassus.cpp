@@ -572,13 +572,7 @@ bool DelassusAssembler::assemble(const SparseMatrix& H_in, const Vector& f, cons
   for (int j = 0; j < m; ++j)
     for (int p = s.w_outer[j]; p < s.w_outer[j + 1]; ++p)
       if (s.w_inner[p] > j) w_values[s.w_mirror[p]] = w_values[p];
-
-  Vector minv_f;
-  s.solve_mass(f, minv_f);
-  q.noalias() = H.transpose() * minv_f;
-  q += w;
-  s.message.clear();
-  return true;
+  return assemble_free_velocity(H, f, w, q);
 }
 
 bool DelassusAssembler::assemble_free_velocity(const SparseMatrix& H, const Vector& f, const Vector& w, Vector& q) {
