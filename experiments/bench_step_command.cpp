@@ -40,7 +40,7 @@ const std::vector<cli::OptionSpec>& bench_step_options() {
       {"settle", true, "untimed compaction steps before timing (default 2000)", "N"},
       {"solver", true, "backend (default nsgs)", "NAME"},
       {"tol", true, "solver tolerance (default 1e-4)", "T"},
-      {"anderson", true, "nsgs Anderson memory (default: the biaxial driver's, 2; 0 = plain Gauss-Seidel)", "M"},
+      {"anderson", true, "nsgs Anderson memory (default: the solver's, 2; 0 = plain Gauss-Seidel)", "M"},
       {"from", true, "biaxial run folders: time the first shear steps from their compacted packings", "RUN,..."},
       {"help", false, "show this help"},
   };

@@ -16,6 +16,7 @@
 // eps_q = eps_1 - eps_2 >= 0 under compression, eps_p = eps_1 + eps_2 (> 0 contraction).
 
 #include "experiments/config.hpp"
+#include "solvers/options.hpp"
 
 #include <cstdint>
 #include <functional>
@@ -45,7 +46,7 @@ struct BiaxialParameters {
   std::string solver = "nsgs";
   double tolerance = 1e-4;             // err of formulation.md §4 per step
   int max_iterations = 2000;           // per step
-  int anderson_memory = 2;             // nsgs: Anderson acceleration memory (SolverOptions::Nsgs), 0 = off
+  int anderson_memory = SolverOptions{}.nsgs.anderson_memory;  // nsgs: Anderson memory, 0 = off
   double alert_fraction = 0.2;         // alert distance / r_min
   double overlap_correction = 0.05;    // fraction of an overlap removed per step (StepOptions)
   double wall_mass_ratio = 1.0;        // wall mass / (mean particle mass * sqrt(N))

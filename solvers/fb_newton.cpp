@@ -439,6 +439,7 @@ SolverReport newton_solve(Model& model, const LocalProblem& problem, const Solve
     sweep_options.max_iterations = count;
     sweep_options.check_every = count;
     sweep_options.nsgs.predict_check = false;  // exactly `count` sweeps
+    sweep_options.nsgs.anderson_memory = 0;    // plain Gauss-Seidel sweeps between Newton steps
     sweep_options.warm_start = r;
     sweep_options.time_limit = std::max(options.time_limit - monitor.seconds(), 1e-3);
     Solution swept;

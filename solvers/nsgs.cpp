@@ -244,98 +244,139 @@ struct NsgsWork {
 // moved r_a: no pass over G.
 template <int D>
 struct Anderson {
+  static constexpr double kMixedNormGrowth = 2.0;
   int memory;
   double growth;
   Vector weight;                 // d*nc: diag(W)
-  Eigen::MatrixXd dF, dG;        // d*nc x memory, a ring of columns
+  Eigen::MatrixXd dF, dG;        // d*nc x memory: a ring of difference columns (slots)
   Eigen::MatrixXd dV;            // ndof x memory: the differences of v = G S(r) (Factored only)
-  Vector f, f_prev, g_prev, v_prev;
-  int count = 0, head = 0;
+  Eigen::MatrixXd gram;          // memory x memory: dF_i . dF_j, kept column by column
+  Vector f_prev, g_prev, v_prev; // the last sweep's f, S(r) and v
+  Vector rhs, gamma;             // memory: dF^T f and the mixing coefficients
+  Eigen::LDLT<Eigen::MatrixXd> ldlt;
+  int count = 0, head = 0;       // live columns (slots 0 .. count-1 once full: all); next slot
   bool has_prev = false;
   double f_prev_norm = 0.0;
-  int restarts = 0;
 
-  Anderson(int m, double grow, Vector w) : memory(m), growth(grow), weight(std::move(w)) {
+  // All storage is sized here: a step allocates nothing (except a new LDLT size after
+  // the memory was cleared, at most `memory` times per clearing).
+  Anderson(int m, double grow, Vector w, Eigen::Index ndof)
+      : memory(m), growth(grow), weight(std::move(w)) {
     const Eigen::Index n = weight.size();
     dF.resize(n, m);
     dG.resize(n, m);
-    f.resize(n);
+    dV.resize(ndof, m);
+    gram.setZero(m, m);
+    f_prev.setZero(n);
+    g_prev.setZero(n);
+    v_prev.setZero(ndof);
+    rhs.resize(m);
+    gamma.resize(m);
   }
+
   // r_before: the iterate the sweep started from; r: S(r_before), replaced by r_{k+1}
-  // (and op's v kept equal to G r). One fused pass builds f, the new difference columns
-  // and the small normal equations; a second one mixes (the vectors are d*nc long and
-  // each pass costs about a fifth of a sweep).
+  // (and op's v kept equal to G r). Pass 1 forms f, the new difference column, its dot
+  // products with the live columns and dF^T f; pass 2 mixes; pass 3 projects. The
+  // vectors are d*nc long and memory bound: each pass costs a fraction of a sweep.
   template <class Op>
   void step(const Vector& r_before, Vector& r, const Vector& mu, Op& op) {
     Vector* v = op.velocity();
     const Eigen::Index n = r.size();
-    if (v != nullptr && dV.rows() != v->size()) dV.resize(v->size(), memory);
-    if (f_prev.size() != n) {
-      f_prev.setZero(n);
-      g_prev.setZero(n);
-    }
-    // Pass 1: f = D (r - r_before); ||f||; the candidate column f - f_prev, r - g_prev.
-    const bool first = !has_prev;
+    // The live slots besides `head` (which the new column overwrites).
+    int others[16];
+    int n_others = 0;
+    const int live = count < memory ? count : memory;
+    for (int j = 0; j < live && n_others < 16; ++j)
+      if (j != head) others[n_others++] = j;
+    double dot_new[16] = {0.0}, rhs_old[16] = {0.0};
+    double new_sq = 0.0, new_f = 0.0, f_sq = 0.0, output_sq = 0.0;
     double* df = dF.col(head).data();
     double* dg = dG.col(head).data();
-    double f_sq = 0.0;
     for (Eigen::Index i = 0; i < n; ++i) {
       const double fi = weight[i] * (r[i] - r_before[i]);
+      const double dfi = fi - f_prev[i];
       f_sq += fi * fi;
-      f[i] = fi;
-      df[i] = fi - f_prev[i];
+      output_sq += r[i] * r[i];
+      new_sq += dfi * dfi;
+      new_f += dfi * fi;
+      for (int k = 0; k < n_others; ++k) {
+        const double old = dF(i, others[k]);
+        dot_new[k] += dfi * old;
+        rhs_old[k] += old * fi;
+      }
+      df[i] = dfi;
       dg[i] = r[i] - g_prev[i];
       f_prev[i] = fi;
       g_prev[i] = r[i];
     }
     const double f_norm = std::sqrt(f_sq);
-    bool accept = !first;
-    if (accept && f_norm > growth * f_prev_norm) {
-      count = head = 0;
-      ++restarts;
-      accept = false;
-    }
+    // Clear the memory when the change grew (the active set changed: the differences
+    // no longer describe the map).
+    const bool accept = has_prev && !(f_norm > growth * f_prev_norm);
+    if (has_prev && !accept) count = head = 0;
     if (v != nullptr) {
       if (accept) dV.col(head) = *v - v_prev;
-      v_prev = *v;
+      v_prev = *v;  // same size: no allocation
     }
     f_prev_norm = f_norm;
     has_prev = true;
-    if (accept) {
-      head = (head + 1) % memory;
-      count = std::min(count + 1, memory);
+    if (!accept) return;
+    gram(head, head) = new_sq;
+    rhs[head] = new_f;
+    for (int k = 0; k < n_others; ++k) {
+      gram(head, others[k]) = gram(others[k], head) = dot_new[k];
+      rhs[others[k]] = rhs_old[k];
     }
-    if (count == 0) return;
+    head = (head + 1) % memory;
+    count = std::min(count + 1, memory);
     // gamma = argmin ||f - dF gamma|| by the normal equations, with a relative Tikhonov
     // term against the near-dependence of successive differences.
-    const auto A = dF.leftCols(count);
-    Eigen::MatrixXd normal = A.transpose() * A;
-    const Vector rhs = A.transpose() * f;
-    const double ridge = 1e-12 * normal.diagonal().maxCoeff();
-    normal.diagonal().array() += ridge > 0.0 ? ridge : 1e-300;
-    const Vector gamma = normal.ldlt().solve(rhs);
-    if (!gamma.allFinite()) return;
-    // Pass 2: r -= dG gamma per contact, projected on K_a; v follows (dV gamma, then G_a
-    // times what the projection moved).
-    if (v != nullptr) v->noalias() -= dV.leftCols(count) * gamma;
+    const auto normal = gram.topLeftCorner(count, count);
+    const double largest = normal.diagonal().maxCoeff();
+    ldlt.compute(normal + Eigen::MatrixXd::Identity(count, count) * (largest > 0.0 ? 1e-12 * largest : 1e-300));
+    gamma.head(count) = ldlt.solve(rhs.head(count));
+    if (!gamma.head(count).allFinite()) return;
+    // Pass 2: r = S(r) - dG gamma. Safeguard: the mixed iterate may not grow the
+    // impulses past kMixedNormGrowth times the sweep's output. Extrapolating along the
+    // null space of a hyperstatic W (self-stress) changes no velocity, but a large ||r||
+    // loosens err's denominator max(||q||, ||r||, ||u||) (formulation.md §4), and a step
+    // then stops with overlapping contacts.
+    double mixed_sq = 0.0;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      double x = r[i];
+      for (int j = 0; j < count; ++j) x -= gamma[j] * dG(i, j);
+      r[i] = x;
+      mixed_sq += x * x;
+    }
+    if (mixed_sq > kMixedNormGrowth * kMixedNormGrowth * output_sq) {
+      r = g_prev;  // back to the sweep's output (same size: no allocation)
+      count = head = 0;
+      return;
+    }
+    // Pass 3: v follows (dV gamma), r_a is projected on K_a where it left it, and v gets
+    // G_a times what the projection moved.
+    if (v != nullptr) v->noalias() -= dV.leftCols(count) * gamma.head(count);
     const int nc = static_cast<int>(mu.size());
     for (int a = 0; a < nc; ++a) {
       double* ra = r.data() + a * D;
-      for (int j = 0; j < count; ++j) {
-        const double* col = dG.col(j).data() + a * D;
-        for (int i = 0; i < D; ++i) ra[i] -= gamma[j] * col[i];
-      }
+      if (in_friction_cone<D>(ra, mu[a])) continue;
       double before[D];
       for (int i = 0; i < D; ++i) before[i] = ra[i];
       friction_cone_projection<D>(ra, mu[a]);
       double dr[D];
-      bool moved = false;
-      for (int i = 0; i < D; ++i) {
-        dr[i] = ra[i] - before[i];
-        moved = moved || dr[i] != 0.0;
-      }
-      if (moved) op.impulse_changed(a, dr);
+      for (int i = 0; i < D; ++i) dr[i] = ra[i] - before[i];
+      op.impulse_changed(a, dr);
     }
+  }
+
+  // True when z is in the cone K (no projection needed): r_N >= 0, ||r_T|| <= mu r_N.
+  template <int E>
+  static bool in_friction_cone(const double* z, double mu) {
+    if (!(z[0] >= 0.0)) return false;
+    if constexpr (E == 1) return true;
+    double t_sq = 0.0;
+    for (int i = 1; i < E; ++i) t_sq += z[i] * z[i];
+    return t_sq <= mu * mu * z[0] * z[0];
   }
 };
 
@@ -369,6 +410,20 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
   const double q_norm = problem.q.norm();
   double scale = q_norm, kappa = 1.0, last_estimate = 0.0, evaluated_estimate = 0.0;
   int evaluated_iteration = 0;
+  std::unique_ptr<Anderson<D>> anderson;
+  Vector r_before;
+  if (options.nsgs.anderson_memory > 0) {
+    Vector weight(m);
+    for (int a = 0; a < nc; ++a) {
+      const double* A = op.diagonal_block(a);
+      for (int i = 0; i < D; ++i) weight[a * D + i] = A ? std::abs(A[i * D + i]) : 0.0;
+    }
+    const Vector* v = op.velocity();
+    anderson = std::make_unique<Anderson<D>>(options.nsgs.anderson_memory, options.nsgs.anderson_restart_growth,
+                                             std::move(weight), v ? v->size() : 0);
+  }
+
+  int best_iteration = 0;        // the sweep of the best error
   // Error at r, keeping the best iterate; returns err.
   auto evaluate = [&](int iteration) {
     op.velocities(r.data(), problem.q, u);
@@ -380,21 +435,14 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
     if (e < best_error || !std::isfinite(best_error)) {
       best_error = e;
       best_r = r;
+      best_iteration = iteration;
     }
+    // Anderson's safeguard against stagnation: no new best error for as many sweeps as
+    // it took to reach the best one (and at least 100) turns the mixing off for the rest
+    // of the solve (plain sweeps converge where it stalls).
+    if (anderson && iteration - best_iteration > std::max(100, best_iteration)) anderson.reset();
     return monitor.record(iteration, e);
   };
-
-  std::unique_ptr<Anderson<D>> anderson;
-  Vector r_before;
-  if (options.nsgs.anderson_memory > 0) {
-    Vector weight(m);
-    for (int a = 0; a < nc; ++a) {
-      const double* A = op.diagonal_block(a);
-      for (int i = 0; i < D; ++i) weight[a * D + i] = A ? std::abs(A[i * D + i]) : 0.0;
-    }
-    anderson = std::make_unique<Anderson<D>>(options.nsgs.anderson_memory, options.nsgs.anderson_restart_growth,
-                                             std::move(weight));
-  }
 
   bool stopped = evaluate(0);
   int iteration = 0;
@@ -418,7 +466,6 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
         break;
     }
     ++iteration;
-    if (anderson) anderson->step(r_before, r, problem.mu, op);
     last_estimate = scale > 0.0 ? std::sqrt(work.change_sq) / scale : 0.0;
     // Evaluate when the prediction reaches the tolerance, and to recalibrate kappa after
     // the first sweep and whenever the estimate has fallen a decade since the last one.
@@ -428,10 +475,12 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
                            (kappa * last_estimate <= options.tolerance || evaluated_estimate == 0.0 ||
                             last_estimate <= 0.1 * evaluated_estimate ||
                             (4 * iteration >= 5 * evaluated_iteration && iteration - evaluated_iteration >= 5));
-    if (iteration % options.check_every == 0 || iteration == options.max_iterations || predicted)
+    if (iteration % options.check_every == 0 || iteration == options.max_iterations || predicted ||
+        monitor.seconds() >= options.time_limit)
       stopped = evaluate(iteration);
-    else if (monitor.seconds() >= options.time_limit)
-      stopped = evaluate(iteration);
+    // Mixing comes after the evaluation: every evaluated (and returned) iterate is a
+    // sweep's output, so each contact holds its exact local solution as of its update.
+    if (anderson && !stopped) anderson->step(r_before, r, problem.mu, op);
   }
   report.iterations = iteration;
   if (!stopped) monitor.hit_max_iterations();

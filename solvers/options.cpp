@@ -36,8 +36,8 @@ std::string SolverOptions::validate() const {
     msg << "check_every must be >= 1 (got " << check_every << ")";
   else if (!(nsgs.relaxation > 0.0 && nsgs.relaxation < 2.0))
     msg << "nsgs.relaxation must be in (0, 2) (got " << nsgs.relaxation << ")";
-  else if (nsgs.anderson_memory < 0)
-    msg << "nsgs.anderson_memory must be >= 0 (got " << nsgs.anderson_memory << ")";
+  else if (nsgs.anderson_memory < 0 || nsgs.anderson_memory > 16)
+    msg << "nsgs.anderson_memory must be in [0, 16] (got " << nsgs.anderson_memory << ")";
   else if (!(nsgs.anderson_restart_growth >= 1.0))
     msg << "nsgs.anderson_restart_growth must be >= 1 (got " << nsgs.anderson_restart_growth << ")";
   else if (nsgs.local_max_iterations < 1)

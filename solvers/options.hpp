@@ -72,9 +72,10 @@ struct SolverOptions {
     // the last anderson_memory ones, then projected on the cones. 0 = off (plain
     // Gauss-Seidel). The memory is cleared when the sweep change grows more than
     // anderson_restart_growth times from one sweep to the next (1: whenever it grows).
-    // Off by default: with it, a resting pyramid of disks solved to 1e-6 per step drifts
-    // by 1e-5 R over 10^4 steps (tests/contact/test_physics.cpp holds 1e-6 R without it).
-    int anderson_memory = 0;               // sweeps, >= 0
+    // The mixed iterate is refused (and the memory cleared) when it would more than double
+    // ||r|| (self-stress along W's null space loosens err's denominator); every evaluated
+    // iterate is a sweep's output.
+    int anderson_memory = 2;               // sweeps, in [0, 16]
     double anderson_restart_growth = 1.0;  // dimensionless, >= 1
   } nsgs;
 

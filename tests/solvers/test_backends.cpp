@@ -170,7 +170,9 @@ TEST_CASE("options validate() names the option", "[options]") {
   CHECK_THAT(o.validate(), Catch::Matchers::Contains("relaxation"));
   o = SolverOptions{};
   o.nsgs.anderson_memory = -1;
-  CHECK(o.validate() == "nsgs.anderson_memory must be >= 0 (got -1)");
+  CHECK(o.validate() == "nsgs.anderson_memory must be in [0, 16] (got -1)");
+  o.nsgs.anderson_memory = 17;
+  CHECK(o.validate() == "nsgs.anderson_memory must be in [0, 16] (got 17)");
   o = SolverOptions{};
   o.nsgs.anderson_restart_growth = 0.5;
   CHECK(o.validate() == "nsgs.anderson_restart_growth must be >= 1 (got 0.5)");
