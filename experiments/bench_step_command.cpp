@@ -8,7 +8,8 @@
 // Each packing is deposited, inscribed with RCR, compacted under sigma0 for a fixed
 // number of steps (not timed), then stepped with friction 0.5 (timed). With --from, the
 // timed steps are instead the first steps of the biaxial shear of each run folder
-// (nscd biaxial --out RUN): its compacted packing RUN/snapshots/compacted.h5 (at
+// (nscd biaxial --out RUN, or --set eps_q_max=0 for the compaction alone): its
+// compacted packing RUN/snapshots/compacted.h5 (at
 // equilibrium under sigma0 by the driver's criteria, friction on, top wall moving),
 // stepped as the driver steps it: the paper's workload, at the same state for every size.
 

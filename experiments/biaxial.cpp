@@ -86,7 +86,7 @@ std::string BiaxialParameters::validate() const {
   positive("density", density);
   positive("sigma0", sigma0);
   positive("inertia_number", inertia_number);
-  positive("eps_q_max", eps_q_max);
+  if (m.tellp() == 0 && !(eps_q_max >= 0.0)) m << "eps_q_max must be >= 0 (got " << eps_q_max << ")";
   positive("time_step", time_step);
   positive("tolerance", tolerance);
   positive("alert_fraction", alert_fraction);
@@ -607,6 +607,14 @@ int biaxial_command(int argc, char** argv) {
   };
   const BiaxialResult r = run_biaxial(parameters, out, resume, progress, extras);
   if (!quiet) std::fprintf(stderr, "\n");
+  if (parameters.eps_q_max == 0.0) {
+    // Compaction only: the packing for later runs (nscd bench-step --from), no shear to summarize.
+    std::printf("nscd biaxial: compaction only (eps_q_max = 0), %lld steps in %s%s; the packing is %s\n", r.steps,
+                format_duration(r.seconds).c_str(),
+                r.compaction_converged ? "" : " (compaction stopped at its step limit before equilibrium)",
+                (fs::path(out) / "snapshots" / "compacted.h5").c_str());
+    return 0;
+  }
   write_biaxial_summary(parameters, out);
   const std::string plot = "/usr/bin/python3 '" + std::string(NSCD_SOURCE_DIR) + "/scripts/plot_biaxial.py' '" + out +
                            "' > /dev/null";

@@ -39,7 +39,7 @@ struct BiaxialParameters {
   double mu_particles = 0.5;           // particle-particle friction during shear
   double mu_walls = 0.0;               // particle-wall friction during shear
   double inertia_number = 1e-3;        // target I = epsdot sqrt(m / p) fixing v_y
-  double eps_q_max = 0.15;             // end of the test
+  double eps_q_max = 0.15;             // end of the test; 0: compaction only (snapshots/compacted.h5)
   // Numerics.
   double time_step = 2e-4;             // s
   double theta = 0.5;

@@ -205,3 +205,27 @@ TEST_CASE("biaxial --summarize rewrites the summary of a finished run, identical
   const auto missing = run_command(nscd_binary() + " biaxial --summarize --out " + tmp.file("none"));
   CHECK(missing.exit_code == 2);
 }
+
+TEST_CASE("biaxial with eps_q_max = 0 compacts only and bench-step --from times its shear", "[biaxial]") {
+  TempDir tmp;
+  const std::string out = tmp.file("packing");
+  const auto r = run_command(nscd_binary() +
+                             " biaxial --preset quick --eta 0.3 --set particles=40,eps_q_max=0 --quiet --no-plots --out " +
+                             out);
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+  CHECK_THAT(r.output, Catch::Matchers::Contains("compaction only"));
+  CHECK(fs::exists(out + "/snapshots/compacted.h5"));
+  CHECK(!fs::exists(out + "/summary.toml"));
+  const Snapshot snap = read_snapshot(out + "/snapshots/compacted.h5");
+  CHECK(snap.metadata.at("stage") == "biaxial");  // ready for the shear: friction on, top wall moving
+
+  const auto bench = run_command(nscd_binary() + " bench-step --from " + out + " --steps 5");
+  INFO(bench.output);
+  REQUIRE(bench.exit_code == 0);
+  CHECK_THAT(bench.output, Catch::Matchers::Contains("Biaxial shear from compacted packings"));
+  CHECK_THAT(bench.output, Catch::Matchers::Contains("       40 "));  // the row of the 40 particles
+  const auto missing = run_command(nscd_binary() + " bench-step --from " + tmp.file("none"));
+  CHECK(missing.exit_code == 2);
+  CHECK_THAT(missing.output, Catch::Matchers::Contains("compacted.h5 does not exist"));
+}
