@@ -83,6 +83,22 @@ struct Contact2 {
   double mu = 0.5;
 };
 
+// W = H^T M^-1 H (dense, then sparse) and q = H^T v_free of d-dimensional contacts
+// carrying their friction coefficient `mu` (formulation.md §2).
+template <class Contact>
+LocalProblem dense_local_problem(int d, const MatrixXd& H, const Vector& minv, const Vector& vfree,
+                                 const std::vector<Contact>& contacts, const std::string& title) {
+  const MatrixXd W = H.transpose() * minv.asDiagonal() * H;
+  LocalProblem p;
+  p.dimension = d;
+  p.W = W.sparseView();
+  p.q = H.transpose() * vfree;
+  p.mu.resize(static_cast<Eigen::Index>(contacts.size()));
+  for (std::size_t a = 0; a < contacts.size(); ++a) p.mu[static_cast<Eigen::Index>(a)] = contacts[a].mu;
+  p.info.title = title;
+  return p;
+}
+
 LocalProblem build2d(const std::vector<Body2>& bodies, const std::vector<Contact2>& contacts, const std::string& title) {
   const int nb = static_cast<int>(bodies.size());
   const int nc = static_cast<int>(contacts.size());
@@ -109,15 +125,7 @@ LocalProblem build2d(const std::vector<Body2>& bodies, const std::vector<Contact
     minv.segment<3>(3 * b) << 1.0 / bodies[b].m, 1.0 / bodies[b].m, 1.0 / bodies[b].I;
     vfree.segment<3>(3 * b) << bodies[b].v.x(), bodies[b].v.y(), bodies[b].w;
   }
-  const MatrixXd W = H.transpose() * minv.asDiagonal() * H;
-  LocalProblem p;
-  p.dimension = 2;
-  p.W = W.sparseView();
-  p.q = H.transpose() * vfree;
-  p.mu.resize(nc);
-  for (int a = 0; a < nc; ++a) p.mu[a] = contacts[a].mu;
-  p.info.title = title;
-  return p;
+  return dense_local_problem(2, H, minv, vfree, contacts, title);
 }
 
 Body2 disk(double x, double y, double radius, double m) {
@@ -281,15 +289,7 @@ LocalProblem build3d(const std::vector<Body3>& bodies, const std::vector<Contact
     minv.segment<3>(3 * b).setConstant(1.0 / bodies[b].m);
     vfree.segment<3>(3 * b) = bodies[b].v;
   }
-  const MatrixXd W = H.transpose() * minv.asDiagonal() * H;
-  LocalProblem p;
-  p.dimension = 3;
-  p.W = W.sparseView();
-  p.q = H.transpose() * vfree;
-  p.mu.resize(nc);
-  for (int a = 0; a < nc; ++a) p.mu[a] = contacts[a].mu;
-  p.info.title = title;
-  return p;
+  return dense_local_problem(3, H, minv, vfree, contacts, title);
 }
 
 // Tetrahedral pile: three spheres (diameter 2L, mass base_mass) touching on a floor and
