@@ -597,48 +597,59 @@ bool DelassusAssembler::assemble_free_velocity(const SparseMatrix& H, const Vect
 // each block is met once, in order).
 bool DelassusAssembler::factor(const SparseMatrix& H_in, DelassusFactors& out) {
   Impl& s = *impl_;
-  out = DelassusFactors{};
-  if (!s.factorized) return s.fail("no valid factorization of M: factorize() first");
-  if (!s.use_blocks) return s.fail("M is not block diagonal: W has no factors H^T M^-1 H with a sparse M^-1 H");
+  const auto fail = [&](const std::string& why) {
+    out = DelassusFactors{};
+    return s.fail(why);
+  };
+  if (!s.factorized) return fail("no valid factorization of M: factorize() first");
+  if (!s.use_blocks) return fail("M is not block diagonal: W has no factors H^T M^-1 H with a sparse M^-1 H");
   if (H_in.rows() != s.mass_pattern.rows)
-    return s.fail("H has " + std::to_string(H_in.rows()) + " rows, M has " + std::to_string(s.mass_pattern.rows));
+    return fail("H has " + std::to_string(H_in.rows()) + " rows, M has " + std::to_string(s.mass_pattern.rows));
   SparseMatrix storage;
   const SparseMatrix& H = compressed(H_in, storage);
   const int m = static_cast<int>(H.cols());
   const int* outer = H.outerIndexPtr();
   const int* inner = H.innerIndexPtr();
   const double* values = H.valuePtr();
-  std::vector<int> g_outer(m + 1, 0), g_inner;
-  std::vector<double> g_values;
-  g_inner.reserve(H.nonZeros());
-  g_values.reserve(H.nonZeros());
-  for (int j = 0; j < m; ++j) {
+  out.H = H;  // reuses out's storage when it is large enough
+  // Pass 1: the pattern's size (the blocks each column touches); pass 2: the values,
+  // into out.G's storage (kept from call to call: the engine calls this every step).
+  auto for_each_block = [&](int j, auto&& visit) {
     int last_block = -1;
     for (int p = outer[j]; p < outer[j + 1]; ++p) {
       const int b = s.block_of[inner[p]];
       if (b == last_block) continue;
       last_block = b;
+      visit(b, p);
+    }
+  };
+  Eigen::Index nnz = 0;
+  for (int j = 0; j < m; ++j)
+    for_each_block(j, [&](int b, int) { nnz += s.block_start[b + 1] - s.block_start[b]; });
+  out.G.resize(H.rows(), m);
+  out.G.resizeNonZeros(nnz);
+  int* g_outer = out.G.outerIndexPtr();
+  int* g_inner = out.G.innerIndexPtr();
+  double* g_values = out.G.valuePtr();
+  int k = 0;
+  g_outer[0] = 0;
+  for (int j = 0; j < m; ++j) {
+    for_each_block(j, [&](int b, int p) {
       const int first = s.block_start[b], size = s.block_start[b + 1] - first;
-      const std::size_t start = g_values.size();
       for (int r = 0; r < size; ++r) {
-        g_inner.push_back(first + r);
-        g_values.push_back(0.0);
+        g_inner[k + r] = first + r;
+        g_values[k + r] = 0.0;
       }
       // The entries of H_j in block b are p .. (while in the block).
       for (int e = p; e < outer[j + 1] && s.block_of[inner[e]] == b; ++e) {
         const double* inverse_column =
             s.block_inverse.data() + s.block_offset[b] + static_cast<std::size_t>(inner[e] - first) * size;
-        for (int r = 0; r < size; ++r) g_values[start + r] += inverse_column[r] * values[e];
+        for (int r = 0; r < size; ++r) g_values[k + r] += inverse_column[r] * values[e];
       }
-    }
-    g_outer[j + 1] = static_cast<int>(g_inner.size());
+      k += size;
+    });
+    g_outer[j + 1] = k;
   }
-  out.H = H;
-  out.G.resize(H.rows(), m);
-  out.G.resizeNonZeros(static_cast<Eigen::Index>(g_inner.size()));
-  std::copy(g_outer.begin(), g_outer.end(), out.G.outerIndexPtr());
-  std::copy(g_inner.begin(), g_inner.end(), out.G.innerIndexPtr());
-  std::copy(g_values.begin(), g_values.end(), out.G.valuePtr());
   s.message.clear();
   return true;
 }
