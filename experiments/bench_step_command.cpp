@@ -198,7 +198,11 @@ int bench_step_command(int argc, char** argv) {
   std::vector<double> final_x[2];
   for (int shortcut = 0; shortcut < 2; ++shortcut) {
     StepOptions o = biaxial_step_options(p);
-    if (anderson >= 0) o.solver_options.nsgs.anderson_memory = anderson;
+    // Plain sweeps unless --anderson: their iterates are continuous in the data, so the two
+    // paths (whose W differ by round-off) stay together to the tolerance; Anderson's
+    // restarts are discrete decisions that round-off flips, and the collapsing packing
+    // amplifies the different (equally converged) solutions (2.4e-5 m after 100 steps).
+    o.solver_options.nsgs.anderson_memory = anderson >= 0 ? anderson : 0;
     o.shortcuts = shortcut == 1;
     Simulation sim(build_biaxial_scene(p), o);
     Totals t;
