@@ -100,6 +100,7 @@ SolverOptions time_stepping_solver_options() {
   SolverOptions options;
   options.tolerance = 1e-6;
   options.record_history = false;
+  options.nsgs.anderson_memory = 0;
   return options;
 }
 

@@ -56,8 +56,11 @@ struct FrictionTable {
 
 // Solver options for time stepping: the shared defaults, with tolerance 1e-6 (err of
 // formulation.md §4, relative: impulses to about 1e-6 of the load; warm-started from
-// the previous step, a quiet step takes 0 to a few sweeps) and no per-iteration
-// history (no memory growth per step).
+// the previous step, a quiet step takes 0 to a few sweeps), no per-iteration
+// history (no memory growth per step), and plain Gauss-Seidel sweeps
+// (nsgs.anderson_memory = 0): in quick biaxial sweeps (3 seeds x 8 eta) Anderson mixing
+// moved sin phi* by up to +0.05 at some eta, more than the seeds' spread, and it is not
+// yet known whether that is noise or a bias of its solutions at the tolerance.
 SolverOptions time_stepping_solver_options();
 
 // How the gap g enters w_N (formulation.md §1: u_N + g / (h theta) >= 0).

@@ -41,7 +41,7 @@ const std::vector<cli::OptionSpec>& bench_step_options() {
       {"settle", true, "untimed compaction steps before timing (default 2000)", "N"},
       {"solver", true, "backend (default nsgs)", "NAME"},
       {"tol", true, "solver tolerance (default 1e-4)", "T"},
-      {"anderson", true, "nsgs Anderson memory (default: the solver's, 2; 0 = plain Gauss-Seidel)", "M"},
+      {"anderson", true, "nsgs Anderson memory (default 0: plain Gauss-Seidel, as the engine's default)", "M"},
       {"from", true, "biaxial run folders: time the first shear steps from their compacted packings", "RUN,..."},
       {"help", false, "show this help"},
   };
@@ -74,8 +74,8 @@ void print_row(int n, const Totals& t) {
               100 * t.update / t.total(), double(t.iterations) / t.steps, 5e-4 / per);
 }
 
-// The biaxial shear from RUN/snapshots/compacted.h5: the right wall pushed by sigma0
-// times the current height (RUN/parameters.toml), the top wall at its imposed velocity.
+// The biaxial shear from RUN/snapshots/compacted.h5, the walls driven as the driver
+// drives them (drive_shear_walls, with RUN/parameters.toml).
 int bench_shear(const std::vector<std::string>& runs, int steps, int anderson) {
   namespace fs = std::filesystem;
   std::printf("Biaxial shear from compacted packings, %d timed steps each\n\n", steps);
@@ -92,19 +92,17 @@ int bench_shear(const std::vector<std::string>& runs, int steps, int anderson) {
     std::optional<Snapshot> read;
     cli::guard_hdf5_read(snapshot, [&] { read.emplace(read_snapshot(snapshot)); });
     Simulation sim = std::move(read->simulation);
+    const ShearDrive drive = shear_drive(sim, read->metadata, snapshot);
     if (anderson >= 0) {
       StepOptions o = sim.options();
       o.solver_options.nsgs.anderson_memory = anderson;
       sim.set_options(o);
     }
-    const int n = sim.bodies().size();
-    const int right = n - 2;
     int particles = 0;
-    for (int b = 0; b < n; ++b) particles += sim.bodies().shape[b] != ShapeKind::wall;
+    for (int b = 0; b < sim.bodies().size(); ++b) particles += sim.bodies().shape[b] != ShapeKind::wall;
     Totals t;
     for (int k = 0; k < steps; ++k) {
-      Bodies& b = sim.bodies();
-      if (b.control[right][0] == DofControl::free) b.dof_value[right][0] = -p.sigma0 * box_inner_faces(b).height();
+      drive_shear_walls(p, drive, sim);
       t.add(sim.step());
     }
     print_row(particles, t);

@@ -52,6 +52,7 @@ BiaxialParameters BiaxialParameters::from_config(Config& c) {
   p.mu_walls = c.real("mu_walls", p.mu_walls);
   p.inertia_number = c.real("inertia_number", p.inertia_number);
   p.eps_q_max = c.real("eps_q_max", p.eps_q_max);
+  p.shear_ramp_steps = c.integer("shear_ramp_steps", p.shear_ramp_steps);
   p.time_step = c.real("time_step", p.time_step);
   p.theta = c.real("theta", p.theta);
   p.solver = c.text("solver", p.solver);
@@ -103,6 +104,7 @@ std::string BiaxialParameters::validate() const {
   else if (!(overlap_correction >= 0.0 && overlap_correction <= 1.0)) m << "overlap_correction must be in [0, 1]";
   else if (!find_solver(solver)) m << "solver: unknown backend '" << solver << "' (known: " << solver_names() << ")";
   else if (max_iterations < 1) m << "max_iterations must be >= 1";
+  else if (shear_ramp_steps < 0) m << "shear_ramp_steps must be >= 0 (got " << shear_ramp_steps << ")";
   else if (anderson_memory < 0) m << "anderson_memory must be >= 0 (got " << anderson_memory << ")";
   else if (compaction_check_every < 1 || compaction_max_steps < 1) m << "compaction_check_every and compaction_max_steps must be >= 1";
   else if (series_every < 1 || checkpoint_every < 1) m << "series_every and checkpoint_every must be >= 1";
@@ -227,6 +229,7 @@ struct DriverState {
   long long compaction_steps = 0;
   bool compaction_converged = false;
   int next_snapshot = 0;             // index of the next eps_q snapshot
+  long long shear_start_step = 0;    // step index at the end of the compaction
 };
 
 Metadata to_metadata(const DriverState& s) {
@@ -237,7 +240,8 @@ Metadata to_metadata(const DriverState& s) {
           {"last_fraction", exact(s.last_fraction)},
           {"compaction_steps", std::to_string(s.compaction_steps)},
           {"compaction_converged", s.compaction_converged ? "1" : "0"},
-          {"next_snapshot", std::to_string(s.next_snapshot)}};
+          {"next_snapshot", std::to_string(s.next_snapshot)},
+          {"shear_start_step", std::to_string(s.shear_start_step)}};
 }
 
 DriverState from_metadata(const Metadata& m, const std::string& path) {
@@ -252,6 +256,8 @@ DriverState from_metadata(const Metadata& m, const std::string& path) {
   s.compaction_steps = static_cast<long long>(metadata_real(m, "compaction_steps", path));
   s.compaction_converged = metadata_real(m, "compaction_converged", path) != 0.0;
   s.next_snapshot = static_cast<int>(metadata_real(m, "next_snapshot", path));
+  // Checkpoints written before the ramp existed: their shear started without one.
+  s.shear_start_step = m.count("shear_start_step") ? static_cast<long long>(metadata_real(m, "shear_start_step", path)) : 0;
   return s;
 }
 
@@ -290,6 +296,27 @@ class Series {
 };
 
 }  // namespace
+
+ShearDrive shear_drive(const Simulation& simulation, const Metadata& metadata, const std::string& path) {
+  const DriverState state = from_metadata(metadata, path);
+  if (state.stage != "biaxial" && state.stage != "done")
+    throw cli::UsageError(path + ": the packing is not compacted yet (stage " + state.stage + ")");
+  const Walls walls = find_walls(simulation.bodies());
+  return {walls.right, walls.top, state.top_velocity, state.shear_start_step};
+}
+
+// Right wall: sigma0 times the current height (if its x is free); top wall: its imposed
+// velocity, ramped as (k + 1) / shear_ramp_steps over the first shear steps k.
+void drive_shear_walls(const BiaxialParameters& p, const ShearDrive& drive, Simulation& simulation) {
+  Bodies& bodies = simulation.bodies();
+  if (bodies.control[drive.right][0] == DofControl::free)
+    bodies.dof_value[drive.right][0] = -p.sigma0 * box_inner_faces(bodies).height();
+  const long long k = simulation.step_index() - drive.start_step;
+  const double ramp =
+      p.shear_ramp_steps > 0 && k < p.shear_ramp_steps ? double(k + 1) / double(p.shear_ramp_steps) : 1.0;
+  bodies.dof_value[drive.top][1] = -drive.top_velocity * ramp;
+  bodies.vy[drive.top] = -drive.top_velocity * ramp;
+}
 
 BiaxialResult run_biaxial(const BiaxialParameters& p, const std::string& folder, bool resume,
                           const std::function<void(const BiaxialProgress&)>& progress,
@@ -333,12 +360,12 @@ BiaxialResult run_biaxial(const BiaxialParameters& p, const std::string& folder,
   };
   auto box = [&]() { return box_inner_faces(sim->bodies()); };
   // Pushed walls: the force sigma0 times the current length of the face they load.
-  auto push_walls = [&](bool push_top) {
+  // Compaction: the right and top walls pushed by sigma0 times the length of the face they load.
+  auto push_walls = [&] {
     const BoxGeometry b = box();
     Bodies& bodies = sim->bodies();
     if (bodies.control[walls.right][0] == DofControl::free) bodies.dof_value[walls.right][0] = -p.sigma0 * b.height();
-    if (push_top && bodies.control[walls.top][1] == DofControl::free)
-      bodies.dof_value[walls.top][1] = -p.sigma0 * b.width();
+    if (bodies.control[walls.top][1] == DofControl::free) bodies.dof_value[walls.top][1] = -p.sigma0 * b.width();
   };
   auto report_progress = [&](BiaxialProgress pr) {
     if (progress) progress(pr);
@@ -364,7 +391,7 @@ BiaxialResult run_biaxial(const BiaxialParameters& p, const std::string& folder,
     }
     BodyForces forces;
     while (true) {
-      push_walls(true);
+      push_walls();
       sim->step();
       dump_if_asked();
       ++state.compaction_steps;
@@ -417,14 +444,13 @@ BiaxialResult run_biaxial(const BiaxialParameters& p, const std::string& folder,
     state.top_velocity = strain_rate * state.h0;
     state.stage = "biaxial";
     state.next_snapshot = 0;
+    state.shear_start_step = sim->step_index();
     StepOptions o = sim->options();
     o.friction.set(0, 0, p.mu_particles);
     o.friction.set(0, 1, p.mu_walls);
     sim->set_options(o);
-    Bodies& bb = sim->bodies();
-    bb.control[walls.top][1] = DofControl::velocity;
-    bb.dof_value[walls.top][1] = -state.top_velocity;
-    bb.vy[walls.top] = -state.top_velocity;
+    sim->bodies().control[walls.top][1] = DofControl::velocity;
+    drive_shear_walls(p, {walls.right, walls.top, state.top_velocity, state.shear_start_step}, *sim);
     write_snapshot((dir / "snapshots" / "compacted.h5").string(), *sim, to_metadata(state));
     write_checkpoint();
   }
@@ -435,8 +461,9 @@ BiaxialResult run_biaxial(const BiaxialParameters& p, const std::string& folder,
     const auto biaxial_start = Clock::now();
     const long long biaxial_first_step = sim->step_index();
     double eps_q = strains(box(), box0).eps_q;
+    const ShearDrive drive{walls.right, walls.top, state.top_velocity, state.shear_start_step};
     while (eps_q < p.eps_q_max) {
-      push_walls(false);
+      drive_shear_walls(p, drive, *sim);
       const StepReport r = sim->step();
       dump_if_asked();
       const BoxGeometry b = box();

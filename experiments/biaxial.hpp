@@ -16,10 +16,10 @@
 // eps_q = eps_1 - eps_2 >= 0 under compression, eps_p = eps_1 + eps_2 (> 0 contraction).
 
 #include "experiments/config.hpp"
-#include "solvers/options.hpp"
 
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -40,13 +40,17 @@ struct BiaxialParameters {
   double mu_walls = 0.0;               // particle-wall friction during shear
   double inertia_number = 1e-3;        // target I = epsdot sqrt(m / p) fixing v_y
   double eps_q_max = 0.15;             // end of the test; 0: compaction only (snapshots/compacted.h5)
+  // The top wall's speed rises linearly to v_y over the first shear steps (0: at once).
+  // Imposed at once on the packing at rest, v_y is a shock through a rigid packing:
+  // the first steps' problems are the hardest of the run.
+  int shear_ramp_steps = 0;            // steps, >= 0
   // Numerics.
   double time_step = 2e-4;             // s
   double theta = 0.5;
   std::string solver = "nsgs";
   double tolerance = 1e-4;             // err of formulation.md §4 per step
   int max_iterations = 2000;           // per step
-  int anderson_memory = SolverOptions{}.nsgs.anderson_memory;  // nsgs: Anderson memory, 0 = off
+  int anderson_memory = 0;             // nsgs: Anderson memory (0 = off, time_stepping_solver_options)
   double alert_fraction = 0.2;         // alert distance / r_min
   double overlap_correction = 0.05;    // fraction of an overlap removed per step (StepOptions)
   double wall_mass_ratio = 1.0;        // wall mass / (mean particle mass * sqrt(N))
@@ -79,6 +83,22 @@ struct StepOptions;
 Bodies build_biaxial_scene(const BiaxialParameters& parameters);
 // Step options of the compaction stage: no gravity, no friction, the solver settings.
 StepOptions biaxial_step_options(const BiaxialParameters& parameters);
+
+// How the driver moves the walls during the shear (shared with nscd bench-step --from).
+// The right wall is pushed by sigma0 times the current height; the top wall moves down at
+// top_velocity, ramped over parameters.shear_ramp_steps from start_step.
+class Simulation;
+struct ShearDrive {
+  int right = -1, top = -1;      // body indices of the pushed right and the moving top wall
+  double top_velocity = 0.0;     // m/s, downward
+  long long start_step = 0;      // step index at the end of the compaction
+};
+// From a biaxial snapshot's metadata (snapshots/compacted.h5, checkpoints in the shear).
+// Throws cli::UsageError naming `path` when it is not one.
+ShearDrive shear_drive(const Simulation& simulation, const std::map<std::string, std::string>& metadata,
+                       const std::string& path);
+// Sets the walls' force and velocity for the next step.
+void drive_shear_walls(const BiaxialParameters& parameters, const ShearDrive& drive, Simulation& simulation);
 
 struct BiaxialProgress {
   std::string stage;       // "compaction" or "biaxial"

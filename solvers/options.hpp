@@ -72,6 +72,8 @@ struct SolverOptions {
     // the last anderson_memory ones, then projected on the cones. 0 = off (plain
     // Gauss-Seidel). The memory is cleared when the sweep change grows more than
     // anderson_restart_growth times from one sweep to the next (1: whenever it grows).
+    // On by default for standalone solves; the time stepper's default is off
+    // (time_stepping_solver_options, contact/stepper.hpp).
     // The mixed iterate is refused (and the memory cleared) when it would more than double
     // ||r|| (self-stress along W's null space loosens err's denominator); every evaluated
     // iterate is a sweep's output.

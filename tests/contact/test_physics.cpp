@@ -96,6 +96,10 @@ TEST_CASE("a disk resting on a fixed wall carries m g h and does not move", "[ph
 TEST_CASE("a pyramid of disks in a box stays at rest", "[physics]") {
   const double R = 0.01, t = 0.002;
   const bool frictionless = GENERATE(true, false);
+  // Plain sweeps (the engine's default) and Anderson mixing: without its safeguards the
+  // mixed pile sank 1e-5 R (self-stress along W's null space loosened the tolerance).
+  const int anderson = GENERATE(0, 2);
+  INFO("frictionless " << frictionless << ", anderson memory " << anderson);
   Bodies bodies;
   bodies.add_wall(-t, -0.5 * t, 6 * R + t, -0.5 * t, t);         // floor: surface y = 0
   bodies.add_wall(-0.5 * t, -t, -0.5 * t, 8 * R, t);             // left: x = 0
@@ -107,6 +111,7 @@ TEST_CASE("a pyramid of disks in a box stays at rest", "[physics]") {
 
   StepOptions options = options_with_alert(0.05 * R);
   if (frictionless) options.friction.set(0, 0, 0.0);
+  options.solver_options.nsgs.anderson_memory = anderson;
   Simulation sim(bodies, options);
   double deepest = 0.0;
   for (int n = 0; n < 10000; ++n) {

@@ -4,6 +4,9 @@
 #include <catch2/catch.hpp>
 
 #include "contact/snapshot.hpp"
+#include "contact/stepper.hpp"
+#include "experiments/analysis.hpp"
+#include "experiments/biaxial.hpp"
 #include "experiments/config.hpp"
 #include "support.hpp"
 
@@ -228,4 +231,26 @@ TEST_CASE("biaxial with eps_q_max = 0 compacts only and bench-step --from times 
   const auto missing = run_command(nscd_binary() + " bench-step --from " + tmp.file("none"));
   CHECK(missing.exit_code == 2);
   CHECK_THAT(missing.output, Catch::Matchers::Contains("compacted.h5 does not exist"));
+}
+
+TEST_CASE("drive_shear_walls: sigma0 on the right wall, the top wall's speed ramped over shear_ramp_steps", "[biaxial]") {
+  BiaxialParameters p;
+  p.particles = 20;
+  p.eta = 0.3;
+  const int ramp = GENERATE(0, 4);
+  p.shear_ramp_steps = ramp;
+  Simulation sim(build_biaxial_scene(p), biaxial_step_options(p));
+  const int n = sim.bodies().size();
+  const ShearDrive drive{n - 2, n - 1, 0.02, sim.step_index()};  // walls: left, bottom, right, top
+  sim.bodies().control[n - 2][0] = DofControl::free;
+  sim.bodies().control[n - 1][1] = DofControl::velocity;
+  for (int k = 0; k < 6; ++k) {
+    drive_shear_walls(p, drive, sim);
+    const Bodies& b = sim.bodies();
+    const double expected = ramp > 0 && k < ramp ? 0.02 * (k + 1) / ramp : 0.02;
+    CHECK(b.dof_value[n - 1][1] == Approx(-expected).epsilon(1e-15));
+    CHECK(b.vy[n - 1] == Approx(-expected).epsilon(1e-15));
+    CHECK(b.dof_value[n - 2][0] == Approx(-p.sigma0 * box_inner_faces(b).height()).epsilon(1e-15));
+    sim.step();
+  }
 }
