@@ -17,7 +17,6 @@
 
 #include "contact/snapshot.hpp"
 #include "contact/stepper.hpp"
-#include "experiments/analysis.hpp"
 #include "experiments/biaxial.hpp"
 #include "experiments/cli.hpp"
 #include "experiments/config.hpp"
