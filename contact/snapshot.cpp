@@ -222,6 +222,7 @@ void write_contents(const Writer& out, const Simulation& simulation, const Metad
   out.number("/options/nsgs_projection_steps", s.nsgs.projection_steps);
   out.number("/options/nsgs_predict_check", s.nsgs.predict_check ? 1 : 0);
   out.number("/options/nsgs_use_factors", s.nsgs.use_factors ? 1 : 0);
+  out.number("/options/nsgs_pack_factors", s.nsgs.pack_factors ? 1 : 0);
   out.number("/options/nsgs_anderson_memory", s.nsgs.anderson_memory);
   out.number("/options/nsgs_anderson_restart_growth", s.nsgs.anderson_restart_growth);
   const hsize_t g = static_cast<hsize_t>(o.friction.groups);
@@ -456,6 +457,8 @@ StepOptions read_options(const Reader& in) {
   // Absent in snapshots written before the predicted checks existed: none.
   s.nsgs.predict_check = in.exists("/options/nsgs_predict_check") && in.integer("/options/nsgs_predict_check", 0, 1) != 0;
   s.nsgs.use_factors = in.exists("/options/nsgs_use_factors") && in.integer("/options/nsgs_use_factors", 0, 1) != 0;
+  // Snapshots written before the packed layout swept on the CSC factors.
+  s.nsgs.pack_factors = in.exists("/options/nsgs_pack_factors") && in.integer("/options/nsgs_pack_factors", 0, 1) != 0;
   // Snapshots written before Anderson acceleration ran plain Gauss-Seidel.
   s.nsgs.anderson_memory =
       in.exists("/options/nsgs_anderson_memory") ? static_cast<int>(in.integer("/options/nsgs_anderson_memory", 0, 1000)) : 0;

@@ -3,7 +3,8 @@
 // cost of the general path against the scene's shortcuts (mu = 0, disks).
 //
 //   nscd bench-step [--particles 500,2000,8000] [--eta 0.4] [--steps 200] [--solver nsgs]
-//   nscd bench-step --from RUN,... [--steps 200]
+//   nscd bench-step --from RUN,... [--steps 200] [--per-step FILE.csv] [--dump-steps N,...]
+//   (and the nsgs flags of `nscd solve`: --anderson, --sweep, --relaxation, ...)
 //
 // Each packing is deposited, inscribed with RCR, compacted under sigma0 for a fixed
 // number of steps (not timed), then stepped with friction 0.5 (timed). With --from, the
@@ -20,30 +21,40 @@
 #include "experiments/biaxial.hpp"
 #include "experiments/cli.hpp"
 #include "experiments/config.hpp"
+#include "experiments/solver_flags.hpp"
 
+#include <algorithm>
 #include <filesystem>
 #include <optional>
 
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <sstream>
 
 namespace nscd {
 
 namespace {
 
 const std::vector<cli::OptionSpec>& bench_step_options() {
-  static const std::vector<cli::OptionSpec> specs = {
+  static const std::vector<cli::OptionSpec> specs = [] {
+    std::vector<cli::OptionSpec> v = {
       {"particles", true, "packing sizes (default 500,2000,8000)", "N,..."},
       {"eta", true, "elongation of the RCR (default 0.4)", "E"},
       {"steps", true, "timed steps per packing (default 200)", "N"},
       {"settle", true, "untimed compaction steps before timing (default 2000)", "N"},
       {"solver", true, "backend (default nsgs)", "NAME"},
       {"tol", true, "solver tolerance (default 1e-4)", "T"},
-      {"anderson", true, "nsgs Anderson memory (default 0: plain Gauss-Seidel, as the engine's default)", "M"},
       {"from", true, "biaxial run folders: time the first shear steps from their compacted packings", "RUN,..."},
+      {"per-step", true, "with --from: write each timed step's contacts, sweeps, error and seconds as CSV", "FILE.csv"},
+      {"dump-steps", true, "with --from: write these shear steps' local problems (1-based) as RUN/dumps/shear_step_N.hdf5", "N,..."},
       {"help", false, "show this help"},
-  };
+    };
+    // The engine's nsgs defaults (time_stepping_solver_options): plain sweeps.
+    const std::vector<cli::OptionSpec> nsgs = cli::nsgs_flag_specs(time_stepping_solver_options().nsgs);
+    v.insert(v.end() - 1, nsgs.begin(), nsgs.end());
+    return v;
+  }();
   return specs;
 }
 
@@ -75,7 +86,16 @@ void print_row(int n, const Totals& t) {
 
 // The biaxial shear from RUN/snapshots/compacted.h5, the walls driven as the driver
 // drives them (drive_shear_walls, with RUN/parameters.toml).
-int bench_shear(const std::vector<std::string>& runs, int steps, int anderson) {
+int bench_shear(const std::vector<std::string>& runs, int steps, const cli::Arguments& args,
+                const std::vector<int>& dump_steps) {
+  // --per-step FILE.csv: one line per timed step (written at the end, atomically).
+  std::optional<std::ostringstream> per_step;
+  if (args.has("per-step")) {
+    cli::check_writable(args.text("per-step", ""), "per-step");
+    per_step.emplace();
+    per_step->precision(10);
+    *per_step << "run,step,contacts,sweeps,error,converged,seconds\n";
+  }
   namespace fs = std::filesystem;
   std::printf("Biaxial shear from compacted packings, %d timed steps each\n\n", steps);
   std::printf(kHeader, "particles", "contacts", "s/particle", "detect%", "assembly%", "solve%", "update%", "iter/step",
@@ -92,21 +112,35 @@ int bench_shear(const std::vector<std::string>& runs, int steps, int anderson) {
     cli::guard_hdf5_read(snapshot, [&] { read.emplace(read_snapshot(snapshot)); });
     Simulation sim = std::move(read->simulation);
     const ShearDrive drive = shear_drive(sim, read->metadata, snapshot);
-    if (anderson >= 0) {
+    {
       StepOptions o = sim.options();
-      o.solver_options.nsgs.anderson_memory = anderson;
+      cli::apply_nsgs_flags(args, o.solver_options.nsgs);
+      if (std::string why = o.solver_options.validate(); !why.empty()) throw cli::UsageError(why);
       sim.set_options(o);
     }
+    if (!dump_steps.empty()) fs::create_directories(fs::path(run) / "dumps");
     int particles = 0;
     for (int b = 0; b < sim.bodies().size(); ++b) particles += sim.bodies().shape[b] != ShapeKind::wall;
     Totals t;
     for (int k = 0; k < steps; ++k) {
       drive_shear_walls(p, drive, sim);
-      t.add(sim.step());
+      const StepReport report = sim.step();
+      t.add(report);
+      if (per_step)
+        *per_step << run << ',' << k + 1 << ',' << report.contacts << ',' << report.solver.iterations << ','
+                  << report.solver.error << ',' << (report.solver.converged() ? 1 : 0) << ',' << report.seconds()
+                  << '\n';
+      // The step's local problem (assembled after the timing) with its warm start as /guesses/1.
+      if (std::find(dump_steps.begin(), dump_steps.end(), k + 1) != dump_steps.end())
+        sim.dump_step((fs::path(run) / "dumps" / ("shear_step_" + std::to_string(k + 1) + ".hdf5")).string());
     }
     print_row(particles, t);
   }
   std::printf("\n* the paper states 5e-4 s per particle per step for LMGC90 (13000 particles, AMD processor).\n");
+  if (per_step) {
+    cli::write_text_atomically(args.text("per-step", ""), per_step->str());
+    std::printf("per-step sweeps and errors: %s\n", args.text("per-step", "").c_str());
+  }
   return 0;
 }
 
@@ -147,12 +181,26 @@ int bench_step_command(int argc, char** argv) {
   const std::string solver = args.text("solver", "nsgs");
   if (!find_solver(solver)) throw cli::UsageError("option --solver: unknown backend '" + solver + "'");
   const double tol = args.positive("tol", 1e-4);
-  const int anderson = args.has("anderson") ? args.integer("anderson", 0, 0) : -1;
+  {
+    // The nsgs flags are checked before anything is printed.
+    SolverOptions probe = time_stepping_solver_options();
+    cli::apply_nsgs_flags(args, probe.nsgs);
+    if (std::string why = probe.validate(); !why.empty()) throw cli::UsageError(why);
+  }
+  std::vector<int> dump_steps;
+  if (args.has("dump-steps"))
+  for (const std::string& text : args.list("dump-steps", "")) {
+    const double n = cli::parse_real("dump-steps", text);
+    if (!(n >= 1 && n == std::floor(n))) throw cli::UsageError("option --dump-steps: '" + text + "' is not a step number >= 1");
+    dump_steps.push_back(static_cast<int>(n));
+  }
+  if (!dump_steps.empty() && !args.has("from")) throw cli::UsageError("option --dump-steps: needs --from");
+  if (args.has("per-step") && !args.has("from")) throw cli::UsageError("option --per-step: needs --from");
   if (args.has("from")) {
     for (const char* o : {"particles", "eta", "settle", "solver", "tol"})
       if (args.has(o))
         throw cli::UsageError(std::string("option --") + o + ": --from takes the runs' own packings and solver settings");
-    return bench_shear(args.list("from", ""), steps, anderson);
+    return bench_shear(args.list("from", ""), steps, args, dump_steps);
   }
 
   std::printf("Dense packings of RCR (eta %.2f), friction 0.5, %s to %g, %d timed steps after %d compaction steps\n\n",
@@ -166,7 +214,8 @@ int bench_step_command(int argc, char** argv) {
     p.solver = solver;
     p.tolerance = tol;
     StepOptions o = biaxial_step_options(p);
-    if (anderson >= 0) o.solver_options.nsgs.anderson_memory = anderson;
+    cli::apply_nsgs_flags(args, o.solver_options.nsgs);
+    if (std::string why = o.solver_options.validate(); !why.empty()) throw cli::UsageError(why);
     Simulation sim(build_biaxial_scene(p), o);
     for (int k = 0; k < settle; ++k) {
       push(sim, p.sigma0);
@@ -199,7 +248,8 @@ int bench_step_command(int argc, char** argv) {
     // paths (whose W differ by round-off) stay together to the tolerance; Anderson's
     // restarts are discrete decisions that round-off flips, and the collapsing packing
     // amplifies the different (equally converged) solutions (2.4e-5 m after 100 steps).
-    o.solver_options.nsgs.anderson_memory = anderson >= 0 ? anderson : 0;
+    o.solver_options.nsgs.anderson_memory = 0;
+    cli::apply_nsgs_flags(args, o.solver_options.nsgs);
     o.shortcuts = shortcut == 1;
     Simulation sim(build_biaxial_scene(p), o);
     Totals t;

@@ -1,6 +1,7 @@
 #include "experiments/solve_command.hpp"
 
 #include "experiments/cli.hpp"
+#include "experiments/solver_flags.hpp"
 #include "formulation/fclib.hpp"
 #include "solvers/solver.hpp"
 
@@ -13,7 +14,8 @@ namespace nscd {
 namespace {
 
 const std::vector<cli::OptionSpec>& solve_options() {
-  static const std::vector<cli::OptionSpec> specs = {
+  static const std::vector<cli::OptionSpec> specs = [] {
+    std::vector<cli::OptionSpec> v = {
       {"solver", true, "backend name (default nsgs); `nscd solvers` lists them", "NAME"},
       {"tol", true, "tolerance on err of formulation.md section 4 (default 1e-8)", "T"},
       {"max-iter", true, "maximum iterations (default 10000)", "N"},
@@ -22,26 +24,14 @@ const std::vector<cli::OptionSpec>& solve_options() {
       {"guess", true, "warm start from /guesses/K of the file (1-based)", "K"},
       {"out", true, "write the problem and its /solution as an FCLIB file", "FILE.hdf5"},
       {"history", true, "write the history as CSV: iteration,seconds,error", "FILE.csv"},
-      {"relaxation", true, "nsgs: over-relaxation omega in (0, 2) (default 1)", "W"},
-      {"anderson", true, "nsgs: Anderson acceleration memory, sweeps (default 0: off)", "M"},
-      {"anderson-growth", true, "nsgs: clear the Anderson memory when the sweep change grows this many times (default 2)", "G"},
-      {"sweep", true, "nsgs: forward | backward | symmetric | shuffled (default forward)", "ORDER"},
-      {"seed", true, "nsgs: seed of the shuffled sweep (default 1)", "S"},
-      {"skip-after", true, "nsgs: skip a contact whose impulse stayed 0 for K updates (default 0: never)", "K"},
-      {"step-rule", true, "nsgs: per-contact update exact | spectral | trace | normal (default exact)", "RULE"},
-      {"projection-steps", true, "nsgs: projected steps per contact update for a step rule (default 1)", "K"},
       {"verbose", false, "print every iteration's error on stderr"},
       {"help", false, "show this help"},
-  };
+    };
+    const std::vector<cli::OptionSpec> nsgs = cli::nsgs_flag_specs(SolverOptions{}.nsgs);
+    v.insert(v.end() - 2, nsgs.begin(), nsgs.end());
+    return v;
+  }();
   return specs;
-}
-
-SweepOrder parse_sweep(const std::string& s) {
-  if (s == "forward") return SweepOrder::forward;
-  if (s == "backward") return SweepOrder::backward;
-  if (s == "symmetric") return SweepOrder::symmetric;
-  if (s == "shuffled") return SweepOrder::shuffled;
-  throw cli::UsageError("option --sweep: '" + s + "' is not one of forward, backward, symmetric, shuffled");
 }
 
 }  // namespace
@@ -71,15 +61,7 @@ int solve_command(int argc, char** argv) {
   options.max_iterations = args.integer("max-iter", options.max_iterations, 1);
   options.time_limit = args.positive("time-limit", options.time_limit);
   options.check_every = args.integer("check-every", options.check_every, 1);
-  options.nsgs.relaxation = args.real("relaxation", options.nsgs.relaxation);
-  options.nsgs.anderson_memory = args.integer("anderson", 0, 0);
-  options.nsgs.anderson_restart_growth = args.real("anderson-growth", options.nsgs.anderson_restart_growth);
-  options.nsgs.sweep = parse_sweep(args.text("sweep", "forward"));
-  options.nsgs.seed = static_cast<std::uint64_t>(args.integer("seed", 1, 0));
-  options.nsgs.skip_after = args.integer("skip-after", 0, 0);
-  if (const std::string rule = args.text("step-rule", "exact"); !parse_step_rule(rule, options.nsgs.step_rule))
-    throw cli::UsageError("option --step-rule: '" + rule + "' is not one of exact, spectral, trace, normal");
-  options.nsgs.projection_steps = args.integer("projection-steps", 1, 1);
+  cli::apply_nsgs_flags(args, options.nsgs);
   options.verbosity = args.has("verbose") ? 2 : 0;
   options.record_history = true;
   if (std::string why = options.validate(); !why.empty()) throw cli::UsageError(why);

@@ -160,6 +160,159 @@ struct Factored {
 };
 
 // Scratch and state of one solve, as flat arrays; Op is BlockRows or Factored.
+// The factors packed per contact (the hot loop's layout, MuJoCo / Box2D style): each
+// contact touches at most K generalised velocities (2D rigid bodies: two bodies x 3
+// DOFs), so its columns of H are stored as one contiguous record of K DOF indices and
+// a D x K block, zero-padded. Padding points at a scratch slot v[ndof] that stays 0
+// (its entries are 0): no branch and no index per entry in the sweep. When M is
+// diagonal (rigid bodies in 2D: m, m, I per body), G = M^-1 H is not stored: its entries
+// are minv[dof] * H's, with minv read off the factors (and checked on every entry);
+// else G's columns are a second D x K block per contact. Same arithmetic as Factored
+// (b_a = H_a^T v + q_a - W_aa r_a, v += G_a dr_a) on 8 + 8 D K bytes per contact (16 D K
+// with G), one stream, instead of two CSC streams with an index per entry.
+template <int D, int K>
+struct PackedFactors {
+  struct Record {
+    int dof[K];      // generalised velocity indices (ndof: the zero scratch slot)
+    double h[D][K];  // H_a^T: h[i][k] = H(dof[k], D a + i)
+  };
+  std::vector<Record> records;     // nc
+  std::vector<double> g;           // nc * D * K: G_a^T like h (only when !diagonal_mass)
+  Vector inverse_mass;             // ndof + 1: G = diag(inverse_mass) H (when diagonal_mass; last: 0)
+  std::vector<double> diagonal;    // nc * d * d: W_aa = H_a^T G_a, row-major
+  std::vector<char> has_diagonal;  // nc: H_a has an entry
+  bool ok = true;                  // every contact has at most K DOFs
+  bool diagonal_mass = true;       // G = diag(inverse_mass) H on every entry (relative 1e-12)
+
+  PackedFactors(const DelassusFactors& factors, int nc) {
+    const SparseMatrix& H = factors.H;
+    const SparseMatrix& G = factors.G;
+    const int ndof = static_cast<int>(H.rows());
+    records.resize(nc);
+    g.assign(static_cast<std::size_t>(nc) * D * K, 0.0);
+    diagonal.assign(static_cast<std::size_t>(nc) * D * D, 0.0);
+    has_diagonal.assign(nc, 0);
+    inverse_mass.setZero(ndof + 1);
+    std::vector<char> mass_known(ndof, 0);
+    for (int a = 0; a < nc && ok; ++a) {
+      Record& rec = records[a];
+      double* ga = g.data() + static_cast<std::size_t>(a) * D * K;
+      int count = 0;
+      for (int k = 0; k < K; ++k) rec.dof[k] = ndof;
+      for (int i = 0; i < D; ++i)
+        for (int k = 0; k < K; ++k) rec.h[i][k] = 0.0;
+      auto slot = [&](int dof) {
+        for (int k = 0; k < count; ++k)
+          if (rec.dof[k] == dof) return k;
+        if (count == K) return -1;
+        rec.dof[count] = dof;
+        return count++;
+      };
+      for (int i = 0; i < D && ok; ++i) {
+        const int c = D * a + i;
+        for (SparseMatrix::InnerIterator it(H, c); it && ok; ++it) {
+          const int k = slot(static_cast<int>(it.row()));
+          if (k < 0) ok = false;
+          else rec.h[i][k] += it.value();
+        }
+        for (SparseMatrix::InnerIterator it(G, c); it && ok; ++it) {
+          const int k = slot(static_cast<int>(it.row()));
+          if (k < 0) ok = false;
+          else ga[i * K + k] += it.value();
+        }
+        has_diagonal[a] = has_diagonal[a] || H.outerIndexPtr()[c + 1] > H.outerIndexPtr()[c];
+      }
+      if (!ok) break;
+      for (int i = 0; i < D; ++i)
+        for (int j = 0; j < D; ++j) {
+          double sum = 0.0;
+          for (int k = 0; k < K; ++k) sum += rec.h[i][k] * ga[j * K + k];
+          diagonal[static_cast<std::size_t>(a) * D * D + i * D + j] = sum;
+        }
+      // Diagonal mass: one ratio g / h per DOF, the same on every entry.
+      for (int k = 0; k < count && diagonal_mass; ++k) {
+        const int dof = rec.dof[k];
+        for (int i = 0; i < D && diagonal_mass; ++i) {
+          const double h = rec.h[i][k], gv = ga[i * K + k];
+          if (h == 0.0) {
+            diagonal_mass = gv == 0.0;
+            continue;
+          }
+          if (!mass_known[dof]) {
+            inverse_mass[dof] = gv / h;
+            mass_known[dof] = 1;
+          }
+          diagonal_mass = std::abs(gv - inverse_mass[dof] * h) <= 1e-12 * std::abs(gv);
+        }
+      }
+    }
+    if (diagonal_mass) std::vector<double>().swap(g);
+  }
+};
+
+template <int D, int K, bool kDiagonalMass>
+struct Packed {
+  using Data = PackedFactors<D, K>;
+  const SparseMatrix& H;
+  const SparseMatrix& G;
+  const Data& data;
+  Vector v;  // ndof + 1: G r, then the scratch slot (always 0)
+
+  Packed(const DelassusFactors& factors, const Data& packed) : H(factors.H), G(factors.G), data(packed) {
+    v.setZero(H.rows() + 1);
+  }
+
+  const double* diagonal_block(int a) const {
+    return data.has_diagonal[a] ? data.diagonal.data() + static_cast<std::size_t>(a) * D * D : nullptr;
+  }
+  void local_free_velocity(int a, const double* q, const double* r, double* b) const {
+    const auto& rec = data.records[a];
+    const double* A = data.diagonal.data() + static_cast<std::size_t>(a) * D * D;
+    double vk[K];
+    for (int k = 0; k < K; ++k) vk[k] = v[rec.dof[k]];
+    for (int i = 0; i < D; ++i) {
+      double u = q[D * a + i];
+      for (int k = 0; k < K; ++k) u += rec.h[i][k] * vk[k];
+      for (int j = 0; j < D; ++j) u -= A[i * D + j] * r[D * a + j];
+      b[i] = u;
+    }
+  }
+  void impulse_changed(int a, const double* dr) {
+    const auto& rec = data.records[a];
+    if constexpr (kDiagonalMass) {
+      for (int k = 0; k < K; ++k) {
+        double dv = 0.0;
+        for (int i = 0; i < D; ++i) dv += rec.h[i][k] * dr[i];
+        v[rec.dof[k]] += data.inverse_mass[rec.dof[k]] * dv;
+      }
+    } else {
+      const double* ga = data.g.data() + static_cast<std::size_t>(a) * D * K;
+      for (int k = 0; k < K; ++k) {
+        double dv = 0.0;
+        for (int i = 0; i < D; ++i) dv += ga[i * K + k] * dr[i];
+        v[rec.dof[k]] += dv;
+      }
+    }
+  }
+  Vector* velocity() { return &v; }
+  // v = G r from scratch (the scratch slot stays 0).
+  void restart(const double* r) {
+    v.setZero();
+    const int* go = G.outerIndexPtr();
+    const int* gi = G.innerIndexPtr();
+    const double* gv = G.valuePtr();
+    for (int c = 0; c < G.cols(); ++c)
+      if (r[c] != 0.0)
+        for (int p = go[c]; p < go[c + 1]; ++p) v[gi[p]] += gv[p] * r[c];
+  }
+  // u = H^T v + q with v = G r recomputed (no drift from the sweeps' updates).
+  void velocities(const double* r, const Vector& q, Vector& u) {
+    restart(r);
+    u.noalias() = H.transpose() * v.head(H.rows());
+    u += q;
+  }
+};
+
 template <int D, class Op>
 struct NsgsWork {
   Op& op;
@@ -170,15 +323,16 @@ struct NsgsWork {
   NsgsStepRule step_rule;
   int projection_steps;
   const double* rho;             // d*nc: per-contact diagonal steps (step rules other than exact)
+  const LocalSolve2dFactors* local2d;  // nc: the 2D exact local solve's A-only parts (D = 2, exact)
   int skip_after;                // see SolverOptions::Nsgs
   int revisit_every;
   std::vector<int>& zero_updates;  // nc: consecutive updates that left r_a = 0
   double change_sq = 0.0;          // this sweep's sum of ||W_aa (r_a new - r_a old)||^2
 
-  // One visit of contact a in sweep `sweep`: skipped while its impulse has stayed zero
-  // (LMGC90's skipping), else updated.
-  void visit(int a, double* r, int sweep) {
-    if (skip_after > 0 && zero_updates[a] >= skip_after && sweep % revisit_every != 0) return;
+  // One visit of contact a: skipped while its impulse has stayed zero (LMGC90's
+  // skipping) unless this is a revisiting sweep (every revisit_every), else updated.
+  void visit(int a, double* r, bool revisit) {
+    if (skip_after > 0 && !revisit && zero_updates[a] >= skip_after) return;
     update(a, r);
     bool zero = true;
     for (int i = 0; i < D; ++i) zero = zero && r[a * D + i] == 0.0;
@@ -203,7 +357,7 @@ struct NsgsWork {
       else if constexpr (D == 1)
         rnew[0] = (b[0] >= 0.0 || !(A[0] > 0.0)) ? 0.0 : -b[0] / A[0];  // projected GS on the LCP
       else if constexpr (D == 2)
-        contact_local_solve_2d(A, b, mu[a], rnew);
+        contact_local_solve_2d(local2d[a], A, b, rnew);
       else
         contact_local_solve_3d(A, b, mu[a], rnew, local_iterations);
     }
@@ -252,6 +406,7 @@ struct Anderson {
   Eigen::MatrixXd dV;            // ndof x memory: the differences of v = G S(r) (Factored only)
   Eigen::MatrixXd gram;          // memory x memory: dF_i . dF_j, kept column by column
   Vector f_prev, g_prev, v_prev; // the last sweep's f, S(r) and v
+  Vector f_cur;                  // this sweep's f (scratch)
   Vector rhs, gamma;             // memory: dF^T f and the mixing coefficients
   Eigen::LDLT<Eigen::MatrixXd> ldlt;
   int count = 0, head = 0;       // live columns (slots 0 .. count-1 once full: all); next slot
@@ -268,6 +423,7 @@ struct Anderson {
     dV.resize(ndof, m);
     gram.setZero(m, m);
     f_prev.setZero(n);
+    f_cur.setZero(n);
     g_prev.setZero(n);
     v_prev.setZero(ndof);
     rhs.resize(m);
@@ -281,34 +437,30 @@ struct Anderson {
   template <class Op>
   void step(const Vector& r_before, Vector& r, const Vector& mu, Op& op) {
     Vector* v = op.velocity();
-    const Eigen::Index n = r.size();
     // The live slots besides `head` (which the new column overwrites).
     int others[16];
     int n_others = 0;
     const int live = count < memory ? count : memory;
     for (int j = 0; j < live && n_others < 16; ++j)
       if (j != head) others[n_others++] = j;
+    // Whole-vector operations (Eigen's vectorised kernels, independent accumulators):
+    // a fused element loop with a dynamic number of dot products carries its sums
+    // through memory and costs half a sweep.
+    f_cur.array() = weight.array() * (r - r_before).array();
+    auto df = dF.col(head);
+    df = f_cur - f_prev;
+    dG.col(head) = r - g_prev;
+    const double f_sq = f_cur.squaredNorm();
+    const double output_sq = r.squaredNorm();
+    const double new_sq = df.squaredNorm();
+    const double new_f = df.dot(f_cur);
     double dot_new[16] = {0.0}, rhs_old[16] = {0.0};
-    double new_sq = 0.0, new_f = 0.0, f_sq = 0.0, output_sq = 0.0;
-    double* df = dF.col(head).data();
-    double* dg = dG.col(head).data();
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const double fi = weight[i] * (r[i] - r_before[i]);
-      const double dfi = fi - f_prev[i];
-      f_sq += fi * fi;
-      output_sq += r[i] * r[i];
-      new_sq += dfi * dfi;
-      new_f += dfi * fi;
-      for (int k = 0; k < n_others; ++k) {
-        const double old = dF(i, others[k]);
-        dot_new[k] += dfi * old;
-        rhs_old[k] += old * fi;
-      }
-      df[i] = dfi;
-      dg[i] = r[i] - g_prev[i];
-      f_prev[i] = fi;
-      g_prev[i] = r[i];
+    for (int k = 0; k < n_others; ++k) {
+      dot_new[k] = dF.col(others[k]).dot(df);
+      rhs_old[k] = dF.col(others[k]).dot(f_cur);
     }
+    f_prev.swap(f_cur);  // f_prev = f (no allocation: the buffers trade places)
+    g_prev = r;
     const double f_norm = std::sqrt(f_sq);
     // Clear the memory when the change grew (the active set changed: the differences
     // no longer describe the map).
@@ -341,13 +493,8 @@ struct Anderson {
     // null space of a hyperstatic W (self-stress) changes no velocity, but a large ||r||
     // loosens err's denominator max(||q||, ||r||, ||u||) (formulation.md §4), and a step
     // then stops with overlapping contacts.
-    double mixed_sq = 0.0;
-    for (Eigen::Index i = 0; i < n; ++i) {
-      double x = r[i];
-      for (int j = 0; j < count; ++j) x -= gamma[j] * dG(i, j);
-      r[i] = x;
-      mixed_sq += x * x;
-    }
+    r.noalias() -= dG.leftCols(count) * gamma.head(count);
+    const double mixed_sq = r.squaredNorm();
     if (mixed_sq > kMixedNormGrowth * kMixedNormGrowth * output_sq) {
       r = g_prev;  // back to the sweep's output (same size: no allocation)
       count = head = 0;
@@ -393,9 +540,15 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
     for (int a = 0; a < nc; ++a)
       if (const double* A = op.diagonal_block(a)) contact_step_lengths<D>(A, options.nsgs.step_rule, rho.data() + a * D);
   }
+  std::vector<LocalSolve2dFactors> local2d;
+  if (D == 2 && options.nsgs.step_rule == NsgsStepRule::exact) {
+    local2d.resize(nc);
+    for (int a = 0; a < nc; ++a)
+      if (const double* A = op.diagonal_block(a)) local2d[a] = local_solve_2d_factors(A, problem.mu[a]);
+  }
   NsgsWork<D, Op> work{op, problem.q.data(), problem.mu.data(), options.nsgs.relaxation,
                        options.nsgs.local_max_iterations, options.nsgs.step_rule, options.nsgs.projection_steps,
-                       rho.data(), options.nsgs.skip_after, options.nsgs.revisit_every, zero_updates};
+                       rho.data(), local2d.data(), options.nsgs.skip_after, options.nsgs.revisit_every, zero_updates};
 
   Vector r = options.warm_start.size() == m ? options.warm_start : Vector::Zero(m);
   for (int a = 0; a < nc; ++a) friction_cone_projection<D>(r.data() + a * D, problem.mu[a]);
@@ -449,20 +602,21 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
   while (!stopped && iteration < options.max_iterations) {
     work.change_sq = 0.0;
     if (anderson) r_before = r;
+    const bool revisit = iteration % options.nsgs.revisit_every == 0;
     switch (options.nsgs.sweep) {
       case SweepOrder::forward:
-        for (int a = 0; a < nc; ++a) work.visit(a, r.data(), iteration);
+        for (int a = 0; a < nc; ++a) work.visit(a, r.data(), revisit);
         break;
       case SweepOrder::backward:
-        for (int a = nc - 1; a >= 0; --a) work.visit(a, r.data(), iteration);
+        for (int a = nc - 1; a >= 0; --a) work.visit(a, r.data(), revisit);
         break;
       case SweepOrder::symmetric:
-        for (int a = 0; a < nc; ++a) work.visit(a, r.data(), iteration);
-        for (int a = nc - 1; a >= 0; --a) work.visit(a, r.data(), iteration);
+        for (int a = 0; a < nc; ++a) work.visit(a, r.data(), revisit);
+        for (int a = nc - 1; a >= 0; --a) work.visit(a, r.data(), revisit);
         break;
       case SweepOrder::shuffled:
         std::shuffle(order.begin(), order.end(), rng);
-        for (int a : order) work.visit(a, r.data(), iteration);
+        for (int a : order) work.visit(a, r.data(), revisit);
         break;
     }
     ++iteration;
@@ -501,6 +655,19 @@ SolverReport solve_dimension(const LocalProblem& problem, const SolverOptions& o
     return report;
   }
   if ((options.nsgs.use_factors || !assembled) && !problem.factors.empty()) {
+    // Rigid bodies: at most 6 (2D) or 12 (3D) DOFs per contact, packed; else CSC.
+    constexpr int K = D == 3 ? 12 : 6;
+    if (options.nsgs.pack_factors) {
+      const PackedFactors<D, K> packed(problem.factors, problem.contacts());
+      if (packed.ok && packed.diagonal_mass) {
+        Packed<D, K, true> op(problem.factors, packed);
+        return solve_fixed<D>(problem, options, op, solution, std::move(report));
+      }
+      if (packed.ok) {
+        Packed<D, K, false> op(problem.factors, packed);
+        return solve_fixed<D>(problem, options, op, solution, std::move(report));
+      }
+    }
     Factored<D> op(problem.factors, problem.contacts());
     return solve_fixed<D>(problem, options, op, solution, std::move(report));
   }

@@ -68,6 +68,12 @@ struct SolverOptions {
     // cheaper when a contact's row of W is longer than its columns of H and G
     // (dense packings). Without factors nsgs sweeps on W.
     bool use_factors = true;
+    // With factors, pack each contact's columns of H (and of G = M^-1 H, unless M is
+    // diagonal: then 1/M's diagonal) into one record of at most 6 (2D) / 12 (3D) DOFs,
+    // the layout of the sweep's hot loop (nsgs.cpp, Packed). A contact with more DOFs
+    // (deformable bodies in FCLIB global files) falls back to the CSC factors, as does
+    // false (kept for comparison: the same iterates to round-off).
+    bool pack_factors = true;
     // Anderson acceleration of the sweeps (nsgs.cpp): each sweep's result is mixed with
     // the last anderson_memory ones, then projected on the cones. 0 = off (plain
     // Gauss-Seidel). The memory is cleared when the sweep change grows more than

@@ -96,6 +96,7 @@ TEST_CASE("a snapshot round-trips state, contacts, options, history and metadata
   options.solver_options.nsgs.anderson_memory = 4;
   options.solver_options.nsgs.anderson_restart_growth = 1.5;
   options.solver_options.nsgs.use_factors = false;
+  options.solver_options.nsgs.pack_factors = false;
   options.assemble_delassus = true;
   options.friction.set(2, 2, 0.7);
   Bodies bodies = mixed_packing();
@@ -151,6 +152,7 @@ TEST_CASE("a snapshot round-trips state, contacts, options, history and metadata
   CHECK(o.solver_options.nsgs.sweep == SweepOrder::symmetric);
   CHECK(o.solver_options.nsgs.anderson_memory == 4);
   CHECK(o.solver_options.nsgs.anderson_restart_growth == 1.5);
+  CHECK(!o.solver_options.nsgs.pack_factors);
   CHECK(o.solver_options.nsgs.use_factors == false);
   CHECK(o.assemble_delassus == true);
   CHECK(o.solver_options.record_history == false);

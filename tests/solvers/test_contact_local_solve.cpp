@@ -54,9 +54,18 @@ void check_random_blocks(double asymmetry, bool boundary) {
       for (int i = 0; i < D; ++i) b[i] = N(rng);
     }
     bool ok;
-    if constexpr (D == 2)
+    if constexpr (D == 2) {
       ok = contact_local_solve_2d(A.data(), b, mu, r);
-    else
+      // The division-free form with the per-contact factors (nsgs's sweeps): the same
+      // case, the same impulse to round-off.
+      const LocalSolve2dFactors f = local_solve_2d_factors(A.data(), mu);
+      double r2[2] = {0.0, 0.0};
+      const bool ok2 = contact_local_solve_2d(f, A.data(), b, r2);
+      INFO("trial " << trial << ": r = " << r[0] << " " << r[1] << ", with the factors " << r2[0] << " " << r2[1]);
+      if (asymmetry == 0.0) REQUIRE(ok2);
+      const double size = 1.0 + std::abs(r[0]) + std::abs(r[1]);
+      REQUIRE(std::abs(r2[0] - r[0]) + std::abs(r2[1] - r[1]) <= 1e-9 * size);
+    } else
       ok = contact_local_solve_3d(A.data(), b, mu, r);
     double u[D];
     local_velocity<D>(A.data(), b, r, u);

@@ -33,19 +33,21 @@ std::string history_tail(const SolverReport& report, std::size_t count) {
 // Fast local convergence: each of the last two Newton steps (those that end at the
 // converged iterate) satisfies err_{k+1} <= C err_k^1.5 with C = 1e3 (err is relative,
 // so C absorbs the problem's scale; observed C is 30 to 200 on the shared problems).
-// Quadratic convergence near the solution, e_{k+1} <= C e_k^2, over the last two Newton
-// steps. The constant is large on the hyperstatic shared problems (measured 5e5 - 1.3e6 on
-// fc2d_02020 and Capsules: the regularised Newton matrix is ill-conditioned there), so the
-// test bounds C by 1e7 and also asks each step to gain a decade.
+// Quadratic convergence near the solution, e_{k+1} <= C e_k^2, on the last Newton step
+// (the one that ends at the converged iterate). The constant is large on the hyperstatic
+// shared problems (measured 5e5 - 1.3e6 on fc2d_02020 and Capsules: the regularised
+// Newton matrix is ill-conditioned there), so the test bounds C by 1e7 and also asks the
+// step to gain a decade, and the last three steps to gain two. The step before the
+// last may be a damped one (a line search across an active-set change): which one is
+// depends on round-off in the warm-up sweeps, so it is not asked to be quadratic.
 void check_quadratic_tail(const SolverReport& report) {
   INFO("history tail:\n" << history_tail(report, 6));
-  REQUIRE(report.history.size() >= 3);
+  REQUIRE(report.history.size() >= 4);
   const std::size_t n = report.history.size();
-  for (std::size_t k = n - 2; k < n; ++k) {
-    const double before = report.history[k - 1].error, after = report.history[k].error;
-    CHECK(after <= 1e7 * before * before);
-    CHECK(after <= 0.1 * before);
-  }
+  const double before = report.history[n - 2].error, after = report.history[n - 1].error;
+  CHECK(after <= 1e7 * before * before);
+  CHECK(after <= 0.1 * before);
+  CHECK(after <= 1e-2 * report.history[n - 4].error);
 }
 
 // A random frictionless problem with W symmetric positive definite: r is unique.

@@ -9,6 +9,9 @@
 #include "solvers/solver.hpp"
 #include "support.hpp"
 
+#include <Eigen/Dense>
+#include <random>
+
 using namespace nscd;
 
 namespace {
@@ -29,9 +32,11 @@ TEST_CASE("nsgs on the factors of W: the same sweeps and impulses as on W", "[ns
   const std::string name = GENERATE(as<std::string>{}, "Box_Stacks-i0122-82-5.hdf5",
                                     "gfc2d_granularflowonwall_00069_00350.hdf5");
   const int variant = GENERATE(0, 1, 2, 3, 4);
-  INFO(name << ", variant " << variant);
+  const bool packed = GENERATE(true, false);  // the packed records (default) or the CSC factors
+  INFO(name << ", variant " << variant << (packed ? ", packed" : ", CSC"));
   const LocalProblem local = reduced(name);
   SolverOptions options;
+  options.nsgs.pack_factors = packed;
   options.tolerance = 1e-8;
   options.max_iterations = 5000;
   if (variant == 1) options.nsgs.relaxation = 1.2;
@@ -114,4 +119,62 @@ TEST_CASE("a problem given by its factors only: nsgs solves it, backends that re
     CHECK(report.status == SolverStatus::invalid_input);
     CHECK(report.message == entry.name + " needs W assembled (the problem carries only its factors H^T G)");
   }
+}
+
+TEST_CASE("nsgs on factors that do not pack: more DOFs per contact than a rigid pair, or a full mass block",
+          "[nsgs][factors]") {
+  // 2D, 4 contacts on 9 generalised velocities; every contact touches all 9 (a deformable
+  // body's nodes: more than the 6 of two rigid bodies), or (full_mass) 3 bodies' worth
+  // with a non-diagonal M.
+  const bool full_mass = GENERATE(false, true);
+  INFO((full_mass ? "block mass" : "9 DOFs per contact"));
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> N(0.0, 1.0);
+  const int ndof = 9, nc = 4;
+  Eigen::MatrixXd H(ndof, 2 * nc), Minv = Eigen::MatrixXd::Zero(ndof, ndof);
+  for (int i = 0; i < ndof; ++i)
+    for (int c = 0; c < 2 * nc; ++c) H(i, c) = N(rng);
+  if (full_mass) {
+    // Contact a touches bodies a % 3 and (a + 1) % 3 only (6 DOFs), M has full 3 x 3 blocks.
+    for (int a = 0; a < nc; ++a)
+      for (int i = 0; i < ndof; ++i)
+        if (i / 3 != a % 3 && i / 3 != (a + 1) % 3) H(i, 2 * a) = H(i, 2 * a + 1) = 0.0;
+    for (int b = 0; b < 3; ++b) {
+      Eigen::Matrix3d R = Eigen::Matrix3d::Random();
+      Minv.block<3, 3>(3 * b, 3 * b) = R * R.transpose() + Eigen::Matrix3d::Identity();
+    }
+  } else {
+    for (int i = 0; i < ndof; ++i) Minv(i, i) = 0.5 + std::abs(N(rng));
+  }
+  LocalProblem local;
+  local.dimension = 2;
+  local.factors.H = H.sparseView();
+  local.factors.G = (Minv * H).sparseView();
+  local.W = (H.transpose() * Minv * H).sparseView();
+  local.q.resize(2 * nc);
+  for (int a = 0; a < nc; ++a) {
+    local.q[2 * a] = -1.0 - std::abs(N(rng));
+    local.q[2 * a + 1] = N(rng);
+  }
+  local.mu = Vector::Constant(nc, 0.3);
+  SolverOptions options;
+  options.tolerance = 1e-10;
+  options.max_iterations = 20000;
+  auto solver = find_solver("nsgs")->make();
+  Solution packed, csc, rows;
+  SolverOptions no_pack = options, on_w = options;
+  no_pack.nsgs.pack_factors = false;
+  on_w.nsgs.use_factors = false;
+  const SolverReport a = solver->solve(local, options, packed);
+  const SolverReport b = solver->solve(local, no_pack, csc);
+  const SolverReport c = solver->solve(local, on_w, rows);
+  INFO(a.iterations << " / " << b.iterations << " / " << c.iterations << " sweeps; errors " << a.error << " "
+                    << b.error << " " << c.error);
+  REQUIRE(c.converged());
+  CHECK(a.converged());
+  CHECK(b.converged());
+  CHECK(std::abs(a.iterations - c.iterations) <= 1);
+  CHECK((packed.r - rows.r).norm() <= 1e-8 * rows.r.norm());
+  CHECK((csc.r - rows.r).norm() <= 1e-8 * rows.r.norm());
+  CHECK(local_error(local, packed.r).error <= 1e-10);
 }
