@@ -113,7 +113,13 @@ int bench_shear(const std::vector<std::string>& runs, int steps, const cli::Argu
     Simulation sim = std::move(read->simulation);
     const ShearDrive drive = shear_drive(sim, read->metadata, snapshot);
     {
+      // The run's own options, except the layouts that change only round-off: the
+      // bench times the current kernels (a run compacted by older code stored its own).
       StepOptions o = sim.options();
+      const StepOptions current;
+      o.solver_options.nsgs.use_factors = current.solver_options.nsgs.use_factors;
+      o.solver_options.nsgs.pack_factors = current.solver_options.nsgs.pack_factors;
+      o.assemble_delassus = current.assemble_delassus;
       cli::apply_nsgs_flags(args, o.solver_options.nsgs);
       if (std::string why = o.solver_options.validate(); !why.empty()) throw cli::UsageError(why);
       sim.set_options(o);

@@ -329,10 +329,10 @@ struct NsgsWork {
   std::vector<int>& zero_updates;  // nc: consecutive updates that left r_a = 0
   double change_sq = 0.0;          // this sweep's sum of ||W_aa (r_a new - r_a old)||^2
 
-  // One visit of contact a: skipped while its impulse has stayed zero (LMGC90's
-  // skipping) unless this is a revisiting sweep (every revisit_every), else updated.
-  void visit(int a, double* r, bool revisit) {
-    if (skip_after > 0 && !revisit && zero_updates[a] >= skip_after) return;
+  // One update of contact a, counting the consecutive updates that left its impulse
+  // zero (LMGC90's skipping: the sweep skips it after skip_after of them, except in
+  // every revisit_every-th sweep).
+  void update_counting(int a, double* r) {
     update(a, r);
     bool zero = true;
     for (int i = 0; i < D; ++i) zero = zero && r[a * D + i] == 0.0;
@@ -554,7 +554,7 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
   for (int a = 0; a < nc; ++a) friction_cone_projection<D>(r.data() + a * D, problem.mu[a]);
   Vector u(m), best_r = r;
   double best_error = std::numeric_limits<double>::infinity();
-  std::vector<int> order(nc);
+  std::vector<int> order(nc), active(nc);
   std::iota(order.begin(), order.end(), 0);
   std::mt19937_64 rng(options.nsgs.seed);
 
@@ -603,20 +603,39 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
     work.change_sq = 0.0;
     if (anderson) r_before = r;
     const bool revisit = iteration % options.nsgs.revisit_every == 0;
+    const bool skipping = options.nsgs.skip_after > 0 && !revisit;
+    // A sweep over `count` contacts in the order given by at(k). With skipping, the
+    // contacts to update are gathered first, branch-free: a contact's skip counter
+    // changes only at its own update, so the set is the one the visits would find
+    // (the same iterates), and the updates run without a mispredicted branch per
+    // skipped contact (half of a packing's contacts are open and skipped).
+    auto sweep = [&](int count, auto at) {
+      if (!skipping) {
+        for (int k = 0; k < count; ++k) work.update_counting(at(k), r.data());
+        return;
+      }
+      int n = 0;
+      for (int k = 0; k < count; ++k) {
+        const int a = at(k);
+        active[n] = a;
+        n += zero_updates[a] < options.nsgs.skip_after;
+      }
+      for (int k = 0; k < n; ++k) work.update_counting(active[k], r.data());
+    };
     switch (options.nsgs.sweep) {
       case SweepOrder::forward:
-        for (int a = 0; a < nc; ++a) work.visit(a, r.data(), revisit);
+        sweep(nc, [](int k) { return k; });
         break;
       case SweepOrder::backward:
-        for (int a = nc - 1; a >= 0; --a) work.visit(a, r.data(), revisit);
+        sweep(nc, [nc](int k) { return nc - 1 - k; });
         break;
       case SweepOrder::symmetric:
-        for (int a = 0; a < nc; ++a) work.visit(a, r.data(), revisit);
-        for (int a = nc - 1; a >= 0; --a) work.visit(a, r.data(), revisit);
+        sweep(nc, [](int k) { return k; });
+        sweep(nc, [nc](int k) { return nc - 1 - k; });
         break;
       case SweepOrder::shuffled:
         std::shuffle(order.begin(), order.end(), rng);
-        for (int a : order) work.visit(a, r.data(), revisit);
+        sweep(nc, [&order](int k) { return order[k]; });
         break;
     }
     ++iteration;
