@@ -138,42 +138,40 @@ inline bool contact_local_solve_2d(const double* A, const double* b, double mu, 
 // each contact (nsgs sweeps update a contact hundreds of times with the same W_aa): the
 // sticking inverse and the two sliding denominators, so that an update has no division.
 struct LocalSolve2dFactors {
-  double inverse[4];    // A^-1 row-major when `stick`, else 0
-  double slide_inv[2];  // 1 / (A_NN - sigma mu A_NT) for sigma = +1, -1 when > tiny, else 0
-  double mu;            // the contact's friction coefficient
-  bool stick;           // |det A| > tiny * scale
-  bool slide[2];        // the sliding denominators are usable
+  double inverse[4];    // A^-1 row-major; NaN when A is singular (|det A| <= tiny * scale):
+                        // the sticking candidate is then NaN and fails its test
+  double slide_inv[2];  // 1 / (A_NN - sigma mu A_NT) for sigma = +1, -1 when > tiny, else 0 (unusable)
 };
 
 inline LocalSolve2dFactors local_solve_2d_factors(const double* A, double mu) {
   LocalSolve2dFactors f{};
-  f.mu = mu;
   const double a_nn = A[0], a_nt = A[1], a_tn = A[2], a_tt = A[3];
   const double scale = std::abs(a_nn) + std::abs(a_nt) + std::abs(a_tn) + std::abs(a_tt);
   const double tiny = 1e-14 * scale;
   const double det = a_nn * a_tt - a_nt * a_tn;
-  f.stick = std::abs(det) > tiny * scale;
-  if (f.stick) {
+  if (std::abs(det) > tiny * scale) {
     f.inverse[0] = a_tt / det;
     f.inverse[1] = -a_nt / det;
     f.inverse[2] = -a_tn / det;
     f.inverse[3] = a_nn / det;
+  } else {
+    for (double& x : f.inverse) x = std::numeric_limits<double>::quiet_NaN();
   }
   for (int k = 0; k < 2; ++k) {
     const double sigma = k == 0 ? 1.0 : -1.0;
     const double den = a_nn - sigma * mu * a_nt;
-    f.slide[k] = den > tiny;
-    f.slide_inv[k] = f.slide[k] ? 1.0 / den : 0.0;
+    f.slide_inv[k] = den > tiny ? 1.0 / den : 0.0;
   }
   return f;
 }
 
-// contact_local_solve_2d with the factors above: the same cases in the same order, with
-// products by the precomputed inverses in place of the divisions (equal to round-off).
-// The rare inconsistent case falls back to contact_local_solve_2d's search.
-inline bool contact_local_solve_2d(const LocalSolve2dFactors& f, const double* A, const double* b, double* r) {
+// contact_local_solve_2d with the factors above (of the same A and mu): the same cases
+// in the same order, with products by the precomputed inverses in place of the
+// divisions (equal to round-off). The rare inconsistent case falls back to
+// contact_local_solve_2d's search.
+inline bool contact_local_solve_2d(const LocalSolve2dFactors& f, const double* A, const double* b, double mu,
+                                   double* r) {
   const double bn = b[0], bt = b[1];
-  const double mu = f.mu;
   if (bn >= 0.0) {
     r[0] = 0.0;
     r[1] = 0.0;
@@ -184,23 +182,21 @@ inline bool contact_local_solve_2d(const LocalSolve2dFactors& f, const double* A
     r[0] = A[0] > 0.0 ? -bn / A[0] : 0.0;
     return A[0] > 0.0;
   }
-  if (f.stick) {
-    const double rn = -(f.inverse[0] * bn + f.inverse[1] * bt);
-    const double rt = -(f.inverse[2] * bn + f.inverse[3] * bt);
-    if (rn >= 0.0 && std::abs(rt) <= mu * rn) {
-      r[0] = rn;
-      r[1] = rt;
-      return true;
-    }
+  const double rn = -(f.inverse[0] * bn + f.inverse[1] * bt);
+  const double rt = -(f.inverse[2] * bn + f.inverse[3] * bt);
+  if (rn >= 0.0 && std::abs(rt) <= mu * rn) {  // false when A is singular (NaN)
+    r[0] = rn;
+    r[1] = rt;
+    return true;
   }
   for (int k = 0; k < 2; ++k) {
-    if (!f.slide[k]) continue;
+    if (!(f.slide_inv[k] > 0.0)) continue;
     const double sigma = k == 0 ? 1.0 : -1.0;
-    const double rn = -bn * f.slide_inv[k];
-    const double ut = (A[2] - sigma * mu * A[3]) * rn + bt;
+    const double rn_slide = -bn * f.slide_inv[k];
+    const double ut = (A[2] - sigma * mu * A[3]) * rn_slide + bt;
     if (sigma * ut >= 0.0) {
-      r[0] = rn;
-      r[1] = -sigma * mu * rn;
+      r[0] = rn_slide;
+      r[1] = -sigma * mu * rn_slide;
       return true;
     }
   }

@@ -357,7 +357,7 @@ struct NsgsWork {
       else if constexpr (D == 1)
         rnew[0] = (b[0] >= 0.0 || !(A[0] > 0.0)) ? 0.0 : -b[0] / A[0];  // projected GS on the LCP
       else if constexpr (D == 2)
-        contact_local_solve_2d(local2d[a], A, b, rnew);
+        contact_local_solve_2d(local2d[a], A, b, mu[a], rnew);
       else
         contact_local_solve_3d(A, b, mu[a], rnew, local_iterations);
     }

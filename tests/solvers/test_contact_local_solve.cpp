@@ -60,7 +60,7 @@ void check_random_blocks(double asymmetry, bool boundary) {
       // case, the same impulse to round-off.
       const LocalSolve2dFactors f = local_solve_2d_factors(A.data(), mu);
       double r2[2] = {0.0, 0.0};
-      const bool ok2 = contact_local_solve_2d(f, A.data(), b, r2);
+      const bool ok2 = contact_local_solve_2d(f, A.data(), b, mu, r2);
       INFO("trial " << trial << ": r = " << r[0] << " " << r[1] << ", with the factors " << r2[0] << " " << r2[1]);
       if (asymmetry == 0.0) REQUIRE(ok2);
       const double size = 1.0 + std::abs(r[0]) + std::abs(r[1]);
