@@ -67,6 +67,7 @@ struct BlockRows {
   }
   void impulse_changed(int, const double*) {}
   void restart(const double*) {}
+  void prefetch(int) const {}
   Vector* velocity() { return nullptr; }  // no state besides r
   // u = W r + q.
   void velocities(const double* r, const Vector& q, Vector& u) {
@@ -140,6 +141,7 @@ struct Factored {
       for (int p = go[c]; p < go[c + 1]; ++p) v[gi[p]] += gv[p] * dr[i];
     }
   }
+  void prefetch(int) const {}
   Vector* velocity() { return &v; }
   // v = G r from scratch.
   void restart(const double* r) {
@@ -293,6 +295,12 @@ struct Packed {
         v[rec.dof[k]] += dv;
       }
     }
+  }
+  // Software prefetch of contact a's record and W_aa, a few updates ahead.
+  void prefetch(int a) const {
+    __builtin_prefetch(&data.records[a]);
+    __builtin_prefetch(reinterpret_cast<const char*>(&data.records[a]) + 64);
+    __builtin_prefetch(data.diagonal.data() + static_cast<std::size_t>(a) * D * D);
   }
   Vector* velocity() { return &v; }
   // v = G r from scratch (the scratch slot stays 0).
@@ -620,7 +628,10 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
         active[n] = a;
         n += zero_updates[a] < options.nsgs.skip_after;
       }
-      for (int k = 0; k < n; ++k) work.update_counting(active[k], r.data());
+      for (int k = 0; k < n; ++k) {
+        if (k + 6 < n) work.op.prefetch(active[k + 6]);  // the gathered set is not sequential
+        work.update_counting(active[k], r.data());
+      }
     };
     switch (options.nsgs.sweep) {
       case SweepOrder::forward:
