@@ -438,6 +438,73 @@ struct Anderson {
     gamma.resize(m);
   }
 
+  struct Sums {
+    double* dot_new;  // dF_new . dF_others[k]
+    double* rhs_old;  // dF_others[k] . f
+    double& f_sq;     // ||f||^2
+    double& output_sq;  // ||S(r)||^2
+    double& new_sq;   // ||dF_new||^2
+    double& new_f;    // dF_new . f
+  };
+  // f = weight (S(r) - r_before), the new difference columns dF_new = f - f_prev and
+  // dG_new = S(r) - g_prev, the sums, then f_prev = f and g_prev = S(r).
+  template <int O>
+  void first_pass(const Vector& r_before, const Vector& r, const int* others, Sums& out) {
+    const Eigen::Index n = r.size();
+    const double* w = weight.data();
+    const double* rb = r_before.data();
+    const double* x = r.data();
+    double* fp = f_prev.data();
+    double* gp = g_prev.data();
+    double* df = dF.col(head).data();
+    double* dg = dG.col(head).data();
+    const double* old[O > 0 ? O : 1];
+    for (int k = 0; k < O; ++k) old[k] = dF.col(others[k]).data();
+    double dn[O > 0 ? O : 1] = {}, ro[O > 0 ? O : 1] = {};
+    double fs = 0.0, os = 0.0, ns = 0.0, nf = 0.0;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double fi = w[i] * (x[i] - rb[i]);
+      const double dfi = fi - fp[i];
+      fs += fi * fi;
+      os += x[i] * x[i];
+      ns += dfi * dfi;
+      nf += dfi * fi;
+      for (int k = 0; k < O; ++k) {
+        dn[k] += dfi * old[k][i];
+        ro[k] += old[k][i] * fi;
+      }
+      df[i] = dfi;
+      dg[i] = x[i] - gp[i];
+      fp[i] = fi;
+      gp[i] = x[i];
+    }
+    out.f_sq = fs;
+    out.output_sq = os;
+    out.new_sq = ns;
+    out.new_f = nf;
+    for (int k = 0; k < O; ++k) {
+      out.dot_new[k] = dn[k];
+      out.rhs_old[k] = ro[k];
+    }
+  }
+  // The same by whole-vector operations, for any number of other columns.
+  void first_pass_vectors(const Vector& r_before, const Vector& r, const int* others, int n_others, Sums& out) {
+    f_cur.array() = weight.array() * (r - r_before).array();
+    auto df = dF.col(head);
+    df = f_cur - f_prev;
+    dG.col(head) = r - g_prev;
+    out.f_sq = f_cur.squaredNorm();
+    out.output_sq = r.squaredNorm();
+    out.new_sq = df.squaredNorm();
+    out.new_f = df.dot(f_cur);
+    for (int k = 0; k < n_others; ++k) {
+      out.dot_new[k] = dF.col(others[k]).dot(df);
+      out.rhs_old[k] = dF.col(others[k]).dot(f_cur);
+    }
+    f_prev.swap(f_cur);  // f_prev = f (no allocation: the buffers trade places)
+    g_prev = r;
+  }
+
   // r_before: the iterate the sweep started from; r: S(r_before), replaced by r_{k+1}
   // (and op's v kept equal to G r). Pass 1 forms f, the new difference column, its dot
   // products with the live columns and dF^T f; pass 2 mixes; pass 3 projects. The
@@ -451,24 +518,24 @@ struct Anderson {
     const int live = count < memory ? count : memory;
     for (int j = 0; j < live && n_others < 16; ++j)
       if (j != head) others[n_others++] = j;
-    // Whole-vector operations (Eigen's vectorised kernels, independent accumulators):
-    // a fused element loop with a dynamic number of dot products carries its sums
-    // through memory and costs half a sweep.
-    f_cur.array() = weight.array() * (r - r_before).array();
-    auto df = dF.col(head);
-    df = f_cur - f_prev;
-    dG.col(head) = r - g_prev;
-    const double f_sq = f_cur.squaredNorm();
-    const double output_sq = r.squaredNorm();
-    const double new_sq = df.squaredNorm();
-    const double new_f = df.dot(f_cur);
+    // Pass 1 in one loop over the d*nc entries (the vectors are memory bound: one pass
+    // instead of a dozen), with the number of other columns a compile-time constant so
+    // that every sum stays in a register (memory <= 8; larger memories use whole-vector
+    // operations).
     double dot_new[16] = {0.0}, rhs_old[16] = {0.0};
-    for (int k = 0; k < n_others; ++k) {
-      dot_new[k] = dF.col(others[k]).dot(df);
-      rhs_old[k] = dF.col(others[k]).dot(f_cur);
+    double f_sq = 0.0, output_sq = 0.0, new_sq = 0.0, new_f = 0.0;
+    Sums sums{dot_new, rhs_old, f_sq, output_sq, new_sq, new_f};
+    switch (n_others) {
+      case 0: first_pass<0>(r_before, r, others, sums); break;
+      case 1: first_pass<1>(r_before, r, others, sums); break;
+      case 2: first_pass<2>(r_before, r, others, sums); break;
+      case 3: first_pass<3>(r_before, r, others, sums); break;
+      case 4: first_pass<4>(r_before, r, others, sums); break;
+      case 5: first_pass<5>(r_before, r, others, sums); break;
+      case 6: first_pass<6>(r_before, r, others, sums); break;
+      case 7: first_pass<7>(r_before, r, others, sums); break;
+      default: first_pass_vectors(r_before, r, others, n_others, sums); break;
     }
-    f_prev.swap(f_cur);  // f_prev = f (no allocation: the buffers trade places)
-    g_prev = r;
     const double f_norm = std::sqrt(f_sq);
     // Clear the memory when the change grew (the active set changed: the differences
     // no longer describe the map).
