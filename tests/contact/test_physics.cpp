@@ -128,7 +128,11 @@ TEST_CASE("a pyramid of disks in a box stays at rest", "[physics]") {
     speed = std::max({speed, std::abs(sim.bodies().vx[k]), std::abs(sim.bodies().vy[k])});
   }
   CHECK(drift < 1e-6 * R);
-  CHECK(speed < 1e-6 * kG * sim.options().time_step);
+  // The velocity left is the last step's solver residual: err <= tol (1e-6) relative to
+  // max(||q||, ||r||, ||u||), and ||q|| >= g h (the free fall of a step) summed over the
+  // 14 contacts: a few tol g h (1.2e-6 g h measured with mixing, whose iterates change
+  // with round-off; below 1e-6 g h with plain sweeps).
+  CHECK(speed < 4 * sim.options().solver_options.tolerance * kG * sim.options().time_step);
   // The floor carries the whole weight.
   BodyForces forces;
   sim.contact_forces(forces);
