@@ -4,7 +4,9 @@
 // fc2d_granularflowonwall_02020_00213:
 //   ns per contact update, bytes of W streamed per sweep, achieved bandwidth, and the
 //   ratio to the machine's streaming bandwidth measured in the same run (STREAM triad
-//   a = b + s c on arrays far larger than the caches).
+//   a = b + s c on arrays far larger than the caches);
+// then the same update on W's rows, on the CSC factors and on the packed factors, and
+// the cost of the per-contact update rules. Plain sweeps (no Anderson mixing).
 // usage: nscd_bench_kernel [--sweeps N] [--problems DIR]
 
 #include "formulation/block_matrix.hpp"
@@ -97,7 +99,7 @@ LocalProblem granular_problem(int bodies, std::uint64_t seed) {
   p.mu = Vector::Constant(nc, 0.5);
   Vector f(3 * bodies), w = Vector::Zero(2 * nc);
   for (int k = 0; k < 3 * bodies; ++k) f[k] = U(rng);
-  if (!assembler.factorize(M) || !assembler.assemble(H, f, w, p.W, p.q)) {
+  if (!assembler.factorize(M) || !assembler.assemble(H, f, w, p.W, p.q) || !assembler.factor(H, p.factors)) {
     std::fprintf(stderr, "assembly failed: %s\n", assembler.message().c_str());
     std::exit(1);
   }
@@ -110,9 +112,16 @@ struct KernelResult {
   double gbytes_per_second;
 };
 
-KernelResult time_sweeps(const LocalProblem& p, int sweeps, NsgsStepRule rule = NsgsStepRule::exact) {
+// Where nsgs reads W from (SolverOptions::Nsgs::use_factors, pack_factors).
+enum class Layout { rows, csc_factors, packed_factors };
+
+KernelResult time_sweeps(const LocalProblem& p, int sweeps, NsgsStepRule rule = NsgsStepRule::exact,
+                         Layout layout = Layout::rows) {
   auto solver = find_solver("nsgs")->make();
   SolverOptions o;
+  o.nsgs.anderson_memory = 0;  // plain sweeps: the kernel alone
+  o.nsgs.use_factors = layout != Layout::rows;
+  o.nsgs.pack_factors = layout == Layout::packed_factors;
   o.tolerance = 1e-300;  // never converges: a fixed number of sweeps
   o.max_iterations = sweeps;
   o.check_every = sweeps;  // one error evaluation (at the end), excluded below
@@ -173,6 +182,18 @@ int main(int argc, char** argv) {
     row("fc2d_granularflowonwall_02020", f.local);
   } catch (const std::exception& e) {
     std::printf("(shared problem skipped: %s)\n", e.what());
+  }
+  // The layouts: W's rows, the factors H and G = M^-1 H as CSC, the packed records
+  // (nsgs.cpp: Packed; with M diagonal, H and 1/M only).
+  std::printf("\nnsgs layouts, ns per contact update (exact 2D local solve, plain sweeps):\n");
+  std::printf("%-34s %10s %12s %14s\n", "problem", "W rows", "CSC factors", "packed factors");
+  for (int n : {500, 2000, 8000, 32000, 128000}) {
+    const LocalProblem p = granular_problem(n, 42);
+    std::printf("%-34s", ("granular lattice, " + std::to_string(n) + " disks").c_str());
+    for (Layout layout : {Layout::rows, Layout::csc_factors, Layout::packed_factors})
+      std::printf(" %*.1f", layout == Layout::rows ? 10 : layout == Layout::csc_factors ? 12 : 14,
+                  time_sweeps(p, sweeps, NsgsStepRule::exact, layout).ns_per_update);
+    std::printf("\n");
   }
   // The per-contact update rules (SolverOptions::Nsgs::step_rule): the cost of one update.
   std::printf("\nnsgs per-contact update rules, ns per contact update (1 projected step for the step rules):\n");

@@ -165,8 +165,9 @@ struct Factored {
 // The factors packed per contact (the hot loop's layout, MuJoCo / Box2D style): each
 // contact touches at most K generalised velocities (2D rigid bodies: two bodies x 3
 // DOFs), so its columns of H are stored as one contiguous record of K DOF indices and
-// a D x K block, zero-padded. Padding points at a scratch slot v[ndof] that stays 0
-// (its entries are 0): no branch and no index per entry in the sweep. When M is
+// a D x K block, zero-padded. Padding points at the record's first DOF with zero
+// entries (a record without DOF at a scratch slot v[ndof] that stays 0): no branch and
+// no index per entry in the sweep. When M is
 // diagonal (rigid bodies in 2D: m, m, I per body), G = M^-1 H is not stored: its entries
 // are minv[dof] * H's, with minv read off the factors (and checked on every entry);
 // else G's columns are a second D x K block per contact. Same arithmetic as Factored
@@ -175,7 +176,7 @@ struct Factored {
 template <int D, int K>
 struct PackedFactors {
   struct Record {
-    int dof[K];      // generalised velocity indices (ndof: the zero scratch slot)
+    int dof[K];      // generalised velocity indices (padding: dof[0] with zero entries)
     double h[D][K];  // H_a^T: h[i][k] = H(dof[k], D a + i)
   };
   std::vector<Record> records;     // nc
@@ -225,6 +226,10 @@ struct PackedFactors {
         has_diagonal[a] = has_diagonal[a] || H.outerIndexPtr()[c + 1] > H.outerIndexPtr()[c];
       }
       if (!ok) break;
+      // Padding reads and adds 0 to the record's first DOF: a padded slot pointing at a
+      // slot shared by every record would chain all updates through one memory word.
+      if (count > 0)
+        for (int k = count; k < K; ++k) rec.dof[k] = rec.dof[0];
       for (int i = 0; i < D; ++i)
         for (int j = 0; j < D; ++j) {
           double sum = 0.0;
@@ -741,6 +746,40 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
   return report;
 }
 
+// The packed record sizes: two bodies' DOFs without and with rotations.
+template <int D>
+constexpr int small_record() { return D == 3 ? 6 : 4; }
+template <int D>
+constexpr int large_record() { return D == 3 ? 12 : 6; }
+
+// The largest number of distinct DOFs that one contact's columns of H and G touch.
+int most_dofs_per_contact(const DelassusFactors& factors, int d, int nc) {
+  int most = 0;
+  std::vector<int> seen;
+  for (int a = 0; a < nc; ++a) {
+    seen.clear();
+    for (const SparseMatrix* m : {&factors.H, &factors.G})
+      for (int i = 0; i < d; ++i)
+        for (SparseMatrix::InnerIterator it(*m, d * a + i); it; ++it)
+          if (std::find(seen.begin(), seen.end(), static_cast<int>(it.row())) == seen.end())
+            seen.push_back(static_cast<int>(it.row()));
+    most = std::max(most, static_cast<int>(seen.size()));
+  }
+  return most;
+}
+
+template <int D, int K>
+SolverReport solve_packed(const LocalProblem& problem, const SolverOptions& options, Solution& solution,
+                          SolverReport report) {
+  const PackedFactors<D, K> packed(problem.factors, problem.contacts());
+  if (packed.diagonal_mass) {
+    Packed<D, K, true> op(problem.factors, packed);
+    return solve_fixed<D>(problem, options, op, solution, std::move(report));
+  }
+  Packed<D, K, false> op(problem.factors, packed);
+  return solve_fixed<D>(problem, options, op, solution, std::move(report));
+}
+
 // Sweeps on the factors of W when the problem has them and nsgs.use_factors, else on W.
 template <int D>
 SolverReport solve_dimension(const LocalProblem& problem, const SolverOptions& options, Solution& solution,
@@ -752,18 +791,14 @@ SolverReport solve_dimension(const LocalProblem& problem, const SolverOptions& o
     return report;
   }
   if ((options.nsgs.use_factors || !assembled) && !problem.factors.empty()) {
-    // Rigid bodies: at most 6 (2D) or 12 (3D) DOFs per contact, packed; else CSC.
-    constexpr int K = D == 3 ? 12 : 6;
+    // Rigid bodies: two bodies' DOFs per contact, packed in records of K slots: 4 (2D
+    // without rotations) or 6 (with), 6 or 12 in 3D; more DOFs per contact: CSC.
     if (options.nsgs.pack_factors) {
-      const PackedFactors<D, K> packed(problem.factors, problem.contacts());
-      if (packed.ok && packed.diagonal_mass) {
-        Packed<D, K, true> op(problem.factors, packed);
-        return solve_fixed<D>(problem, options, op, solution, std::move(report));
-      }
-      if (packed.ok) {
-        Packed<D, K, false> op(problem.factors, packed);
-        return solve_fixed<D>(problem, options, op, solution, std::move(report));
-      }
+      const int most = most_dofs_per_contact(problem.factors, D, problem.contacts());
+      if (most <= small_record<D>())
+        return solve_packed<D, small_record<D>()>(problem, options, solution, std::move(report));
+      if (most <= large_record<D>())
+        return solve_packed<D, large_record<D>()>(problem, options, solution, std::move(report));
     }
     Factored<D> op(problem.factors, problem.contacts());
     return solve_fixed<D>(problem, options, op, solution, std::move(report));
