@@ -171,8 +171,8 @@ struct Factored {
 // diagonal (rigid bodies in 2D: m, m, I per body), G = M^-1 H is not stored: its entries
 // are minv[dof] * H's, with minv read off the factors (and checked on every entry);
 // else G's columns are a second D x K block per contact. Same arithmetic as Factored
-// (b_a = H_a^T v + q_a - W_aa r_a, v += G_a dr_a) on 8 + 8 D K bytes per contact (16 D K
-// with G), one stream, instead of two CSC streams with an index per entry.
+// (b_a = H_a^T v + q_a - W_aa r_a, v += G_a dr_a) on (4 + 8 D) K bytes per contact
+// ((4 + 16 D) K with G), one stream, instead of two CSC streams with an index per entry.
 template <int D, int K>
 struct PackedFactors {
   struct Record {
