@@ -11,7 +11,9 @@
 // d x d blocks row by row (formulation/block_matrix.hpp: one pass over W per sweep),
 // or, when the problem carries the factors W = H^T G (nsgs.use_factors), from the
 // generalised velocities v = G r: b_a = H_a^T v + q_a - W_aa r_a, then v += G_a dr_a
-// (the body-velocity form of LMGC90 and Chrono; one pass over H and G per sweep).
+// (the body-velocity form of LMGC90 and Chrono; one pass over H and G per sweep), on
+// per-contact records of H (and G, or M's inverse diagonal) when every contact has at
+// most two rigid bodies' DOFs (Packed, nsgs.pack_factors), else on the CSC factors.
 // The error of formulation.md §4 is evaluated every `check_every` sweeps with a
 // separate u = W r + q, and (nsgs.predict_check) after a sweep whose cheap estimate
 // kappa * ||(W_aa dr_a)_a|| / scale predicts the tolerance is reached: after an exact
@@ -75,6 +77,17 @@ struct BlockRows {
     u += q;
   }
 };
+
+// v = G r, from scratch (v may be longer than G's rows: the rest is set to 0).
+void factor_velocity(const SparseMatrix& G, const double* r, Vector& v) {
+  v.setZero();
+  const int* go = G.outerIndexPtr();
+  const int* gi = G.innerIndexPtr();
+  const double* gv = G.valuePtr();
+  for (int c = 0; c < G.cols(); ++c)
+    if (r[c] != 0.0)
+      for (int p = go[c]; p < go[c + 1]; ++p) v[gi[p]] += gv[p] * r[c];
+}
 
 // W = H^T G (problem.factors, formulation/problem.hpp) through the generalised
 // velocities v = G r, kept current: u_a = H_a^T v + q_a, so
@@ -144,15 +157,7 @@ struct Factored {
   void prefetch(int) const {}
   Vector* velocity() { return &v; }
   // v = G r from scratch.
-  void restart(const double* r) {
-    v.setZero();
-    const int* go = G.outerIndexPtr();
-    const int* gi = G.innerIndexPtr();
-    const double* gv = G.valuePtr();
-    for (int c = 0; c < G.cols(); ++c)
-      if (r[c] != 0.0)
-        for (int p = go[c]; p < go[c + 1]; ++p) v[gi[p]] += gv[p] * r[c];
-  }
+  void restart(const double* r) { factor_velocity(G, r, v); }
   // u = H^T v + q with v = G r recomputed (no drift from the sweeps' updates).
   void velocities(const double* r, const Vector& q, Vector& u) {
     restart(r);
@@ -309,15 +314,7 @@ struct Packed {
   }
   Vector* velocity() { return &v; }
   // v = G r from scratch (the scratch slot stays 0).
-  void restart(const double* r) {
-    v.setZero();
-    const int* go = G.outerIndexPtr();
-    const int* gi = G.innerIndexPtr();
-    const double* gv = G.valuePtr();
-    for (int c = 0; c < G.cols(); ++c)
-      if (r[c] != 0.0)
-        for (int p = go[c]; p < go[c + 1]; ++p) v[gi[p]] += gv[p] * r[c];
-  }
+  void restart(const double* r) { factor_velocity(G, r, v); }
   // u = H^T v + q with v = G r recomputed (no drift from the sweeps' updates).
   void velocities(const double* r, const Vector& q, Vector& u) {
     restart(r);
