@@ -58,9 +58,10 @@ struct FrictionTable {
 // formulation.md §4, relative: impulses to about 1e-6 of the load; warm-started from
 // the previous step, a quiet step takes 0 to a few sweeps), no per-iteration
 // history (no memory growth per step), and plain Gauss-Seidel sweeps
-// (nsgs.anderson_memory = 0): in quick biaxial sweeps (3 seeds x 8 eta) Anderson mixing
-// moved sin phi* by up to +0.05 at some eta, more than the seeds' spread, and it is not
-// yet known whether that is noise or a bias of its solutions at the tolerance.
+// (nsgs.anderson_memory = 0): their iterates are continuous in the data, so runs that
+// differ by round-off stay together (the shortcut comparison of bench-step), and they
+// are the faster choice on large packings. The biaxial driver turns mixing on for its
+// quick and small presets (BiaxialParameters::anderson_memory).
 SolverOptions time_stepping_solver_options();
 
 // How the gap g enters w_N (formulation.md §1: u_N + g / (h theta) >= 0).

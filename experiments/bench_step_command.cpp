@@ -219,6 +219,7 @@ int bench_step_command(int argc, char** argv) {
     p.eta = eta;
     p.solver = solver;
     p.tolerance = tol;
+    p.anderson_memory = time_stepping_solver_options().nsgs.anderson_memory;  // the engine's default unless --anderson
     StepOptions o = biaxial_step_options(p);
     cli::apply_nsgs_flags(args, o.solver_options.nsgs);
     if (std::string why = o.solver_options.validate(); !why.empty()) throw cli::UsageError(why);

@@ -38,6 +38,7 @@ BiaxialParameters BiaxialParameters::from_config(Config& c) {
   } else if (p.preset == "paper") {
     p.particles = 13000;
     p.eps_q_max = 0.4;
+    p.anderson_memory = 0;  // plain sweeps are faster at this size (BiaxialParameters)
   } else {
     throw cli::UsageError("preset: '" + p.preset + "' is not one of quick, small, paper");
   }
@@ -526,7 +527,7 @@ namespace {
 
 const std::vector<cli::OptionSpec>& biaxial_options() {
   static const std::vector<cli::OptionSpec> specs = {
-      {"preset", true, "quick (400 particles, eps_q 0.15) | small (2000, 0.4) | paper (13000, 0.4)", "P"},
+      {"preset", true, "quick (400 particles, eps_q 0.15) | small (2000, 0.4) | paper (13000, 0.4; plain nsgs sweeps, no Anderson mixing)", "P"},
       {"eta", true, "elongation of the particles, in [0, 1) (default 0)", "E"},
       {"seed", true, "seed of the deposition and orientations (default 1)", "S"},
       {"solver", true, "contact solver backend (default nsgs)", "NAME"},

@@ -254,3 +254,18 @@ TEST_CASE("drive_shear_walls: sigma0 on the right wall, the top wall's speed ram
     sim.step();
   }
 }
+
+TEST_CASE("the presets' solver settings: Anderson mixing for quick and small, plain sweeps for paper", "[biaxial]") {
+  const std::string preset = GENERATE(as<std::string>{}, "quick", "small", "paper");
+  Config c;
+  c.set_from_argument("preset=" + preset);
+  const BiaxialParameters p = BiaxialParameters::from_config(c);
+  CHECK(p.anderson_memory == (preset == "paper" ? 0 : 2));
+  CHECK(biaxial_step_options(p).solver_options.nsgs.anderson_memory == p.anderson_memory);
+  // The run's parameters.toml records the value used.
+  CHECK_THAT(c.to_toml(), Catch::Matchers::Contains("anderson_memory = " + std::to_string(p.anderson_memory)));
+  Config overridden;
+  overridden.set_from_argument("preset=" + preset);
+  overridden.set_from_argument("anderson_memory=5");
+  CHECK(BiaxialParameters::from_config(overridden).anderson_memory == 5);
+}
