@@ -166,16 +166,15 @@ struct Factored {
   }
 };
 
-// Scratch and state of one solve, as flat arrays; Op is BlockRows or Factored.
 // The factors packed per contact (the hot loop's layout, MuJoCo / Box2D style): each
 // contact touches at most K generalised velocities (2D rigid bodies: two bodies x 3
 // DOFs), so its columns of H are stored as one contiguous record of K DOF indices and
 // a D x K block, zero-padded. Padding points at the record's first DOF with zero
 // entries (a record without DOF at a scratch slot v[ndof] that stays 0): no branch and
-// no index per entry in the sweep. When M is
-// diagonal (rigid bodies in 2D: m, m, I per body), G = M^-1 H is not stored: its entries
-// are minv[dof] * H's, with minv read off the factors (and checked on every entry);
-// else G's columns are a second D x K block per contact. Same arithmetic as Factored
+// no index per entry in the sweep. When M is diagonal (rigid bodies in 2D: m, m, I per
+// body), G = M^-1 H is not stored: its entries are minv[dof] * H's, with minv read off
+// the factors (and checked on every entry); else G's columns are a second D x K block
+// per contact. Same arithmetic as Factored
 // (b_a = H_a^T v + q_a - W_aa r_a, v += G_a dr_a) on (4 + 8 D) K bytes per contact
 // ((4 + 16 D) K with G), one stream, instead of two CSC streams with an index per entry.
 template <int D, int K>
@@ -323,6 +322,7 @@ struct Packed {
   }
 };
 
+// Scratch and state of one solve, as flat arrays; Op is BlockRows, Factored or Packed.
 template <int D, class Op>
 struct NsgsWork {
   Op& op;
