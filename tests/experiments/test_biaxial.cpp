@@ -8,6 +8,7 @@
 #include "experiments/analysis.hpp"
 #include "experiments/biaxial.hpp"
 #include "experiments/config.hpp"
+#include "formulation/fclib.hpp"
 #include "support.hpp"
 
 #include <csignal>
@@ -231,6 +232,33 @@ TEST_CASE("biaxial with eps_q_max = 0 compacts only and bench-step --from times 
   const auto missing = run_command(nscd_binary() + " bench-step --from " + tmp.file("none"));
   CHECK(missing.exit_code == 2);
   CHECK_THAT(missing.output, Catch::Matchers::Contains("compacted.h5 does not exist"));
+
+  // --per-step: one CSV line per timed step; --dump-steps: the step's problem with its
+  // warm start, readable by the FCLIB reader.
+  const std::string csv = tmp.file("steps.csv");
+  const auto detailed = run_command(nscd_binary() + " bench-step --from " + out + " --steps 3 --anderson 2 --per-step " +
+                                    csv + " --dump-steps 2");
+  INFO(detailed.output);
+  REQUIRE(detailed.exit_code == 0);
+  std::ifstream in(csv);
+  std::string line;
+  std::vector<std::string> lines;
+  while (std::getline(in, line)) lines.push_back(line);
+  REQUIRE(lines.size() == 4);
+  CHECK(lines[0] == "run,step,contacts,sweeps,error,converged,seconds");
+  CHECK(lines[3].rfind(out + ",3,", 0) == 0);
+  const FclibFile dumped = read_fclib(out + "/dumps/shear_step_2.hdf5");
+  CHECK(dumped.kind == FclibKind::local);
+  CHECK(dumped.local.contacts() > 0);
+  CHECK(dumped.guesses.size() == 1);
+  // Bad nsgs flags are refused before anything is printed or written.
+  const auto bad = run_command(nscd_binary() + " bench-step --from " + out + " --sweep sideways");
+  CHECK(bad.exit_code == 2);
+  CHECK_THAT(bad.output, Catch::Matchers::Contains("option --sweep: 'sideways'"));
+  CHECK_THAT(bad.output, !Catch::Matchers::Contains("Biaxial shear"));
+  const auto orphan = run_command(nscd_binary() + " bench-step --per-step " + csv);
+  CHECK(orphan.exit_code == 2);
+  CHECK_THAT(orphan.output, Catch::Matchers::Contains("option --per-step: needs --from"));
 }
 
 TEST_CASE("drive_shear_walls: sigma0 on the right wall, the top wall's speed ramped over shear_ramp_steps", "[biaxial]") {
