@@ -20,8 +20,6 @@ SweepOrder parse_sweep(const std::string& s) {
   throw UsageError("option --sweep: '" + s + "' is not one of forward, backward, symmetric, shuffled");
 }
 
-}  // namespace
-
 const char* sweep_order_name(SweepOrder order) {
   switch (order) {
     case SweepOrder::forward: return "forward";
@@ -31,6 +29,8 @@ const char* sweep_order_name(SweepOrder order) {
   }
   return "?";
 }
+
+}  // namespace
 
 std::vector<OptionSpec> nsgs_flag_specs(const SolverOptions::Nsgs& d) {
   const std::string anderson = d.anderson_memory == 0 ? "0: off" : std::to_string(d.anderson_memory);

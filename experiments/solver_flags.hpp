@@ -18,6 +18,4 @@ std::vector<OptionSpec> nsgs_flag_specs(const SolverOptions::Nsgs& defaults);
 // when a value is not valid.
 void apply_nsgs_flags(const Arguments& args, SolverOptions::Nsgs& nsgs);
 
-const char* sweep_order_name(SweepOrder order);
-
 }  // namespace nscd::cli

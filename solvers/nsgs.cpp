@@ -416,7 +416,6 @@ struct Anderson {
   Eigen::MatrixXd dV;            // ndof x memory: the differences of v = G S(r) (Factored only)
   Eigen::MatrixXd gram;          // memory x memory: dF_i . dF_j, kept column by column
   Vector f_prev, g_prev, v_prev; // the last sweep's f, S(r) and v
-  Vector f_cur;                  // this sweep's f (scratch)
   Vector rhs, gamma;             // memory: dF^T f and the mixing coefficients
   Eigen::LDLT<Eigen::MatrixXd> ldlt;
   int count = 0, head = 0;       // live columns (slots 0 .. count-1 once full: all); next slot
@@ -433,7 +432,6 @@ struct Anderson {
     dV.resize(ndof, m);
     gram.setZero(m, m);
     f_prev.setZero(n);
-    f_cur.setZero(n);
     g_prev.setZero(n);
     v_prev.setZero(ndof);
     rhs.resize(m);
@@ -489,24 +487,6 @@ struct Anderson {
       out.rhs_old[k] = ro[k];
     }
   }
-  // The same by whole-vector operations, for any number of other columns.
-  void first_pass_vectors(const Vector& r_before, const Vector& r, const int* others, int n_others, Sums& out) {
-    f_cur.array() = weight.array() * (r - r_before).array();
-    auto df = dF.col(head);
-    df = f_cur - f_prev;
-    dG.col(head) = r - g_prev;
-    out.f_sq = f_cur.squaredNorm();
-    out.output_sq = r.squaredNorm();
-    out.new_sq = df.squaredNorm();
-    out.new_f = df.dot(f_cur);
-    for (int k = 0; k < n_others; ++k) {
-      out.dot_new[k] = dF.col(others[k]).dot(df);
-      out.rhs_old[k] = dF.col(others[k]).dot(f_cur);
-    }
-    f_prev.swap(f_cur);  // f_prev = f (no allocation: the buffers trade places)
-    g_prev = r;
-  }
-
   // r_before: the iterate the sweep started from; r: S(r_before), replaced by r_{k+1}
   // (and op's v kept equal to G r). Pass 1 forms f, the new difference column, its dot
   // products with the live columns and dF^T f; pass 2 mixes; pass 3 projects. The
@@ -522,8 +502,7 @@ struct Anderson {
       if (j != head) others[n_others++] = j;
     // Pass 1 in one loop over the d*nc entries (the vectors are memory bound: one pass
     // instead of a dozen), with the number of other columns a compile-time constant so
-    // that every sum stays in a register (memory <= 8; larger memories use whole-vector
-    // operations).
+    // that every sum stays in a register (up to 7 of them; more are dot products after).
     double dot_new[16] = {0.0}, rhs_old[16] = {0.0};
     double f_sq = 0.0, output_sq = 0.0, new_sq = 0.0, new_f = 0.0;
     Sums sums{dot_new, rhs_old, f_sq, output_sq, new_sq, new_f};
@@ -535,8 +514,16 @@ struct Anderson {
       case 4: first_pass<4>(r_before, r, others, sums); break;
       case 5: first_pass<5>(r_before, r, others, sums); break;
       case 6: first_pass<6>(r_before, r, others, sums); break;
-      case 7: first_pass<7>(r_before, r, others, sums); break;
-      default: first_pass_vectors(r_before, r, others, n_others, sums); break;
+      default: {
+        // More than 7 other columns: the first 7 in the pass, the rest by dot products
+        // with the stored new column and f (now f_prev).
+        first_pass<7>(r_before, r, others, sums);
+        for (int k = 7; k < n_others; ++k) {
+          dot_new[k] = dF.col(others[k]).dot(dF.col(head));
+          rhs_old[k] = dF.col(others[k]).dot(f_prev);
+        }
+        break;
+      }
     }
     const double f_norm = std::sqrt(f_sq);
     // Clear the memory when the change grew (the active set changed: the differences

@@ -215,3 +215,32 @@ TEST_CASE("nsgs with Anderson acceleration: fewer sweeps to the same error, admi
   }
   WARN(name << ": " << gs.iterations << " sweeps plain, " << aa.iterations << " with Anderson (memory 2)");
 }
+
+// Larger Anderson memories: the first pass keeps up to 7 other columns in registers and
+// takes the rest as dot products after it (nsgs.cpp, Anderson::step); both paths mix.
+TEST_CASE("nsgs with a larger Anderson memory: converged, admissible, fewer sweeps than plain", "[shared][nsgs]") {
+  const std::string name = GENERATE(as<std::string>{}, "Capsules-i125-1213.hdf5", "fc2d_granularflowonwall_02020_00213.hdf5");
+  const int memory = GENERATE(5, 12);
+  INFO(name << ", memory " << memory);
+  const FclibFile file = read_fclib(test::shared_problem(name));
+  auto solver = find_solver("nsgs")->make();
+  SolverOptions plain;
+  plain.tolerance = 1e-6;
+  plain.max_iterations = 20000;
+  plain.nsgs.anderson_memory = 0;
+  SolverOptions accelerated = plain;
+  accelerated.nsgs.anderson_memory = memory;
+  Solution s1, s2;
+  const SolverReport gs = solve_file(file, *solver, plain, s1);
+  const SolverReport aa = solve_file(file, *solver, accelerated, s2);
+  REQUIRE(gs.converged());
+  CHECK(aa.converged());
+  CHECK(independent_error(file, s2) <= 1e-6 * (1 + 1e-9));
+  CHECK(3 * aa.iterations <= gs.iterations);
+  const int d = file.dimension();
+  for (int a = 0; a < file.contacts(); ++a) {
+    CHECK(s2.r[d * a] >= 0.0);
+    CHECK(s2.r.segment(d * a + 1, d - 1).norm() <= file.local.mu[a] * s2.r[d * a] * (1 + 1e-12) + 1e-300);
+  }
+  WARN(name << ": " << gs.iterations << " sweeps plain, " << aa.iterations << " with memory " << memory);
+}
