@@ -3,7 +3,7 @@
 // cost of the general path against the scene's shortcuts (mu = 0, disks).
 //
 //   nscd bench-step [--particles 500,2000,8000] [--eta 0.4] [--steps 200] [--solver nsgs]
-//   nscd bench-step --from RUN,... [--steps 200] [--per-step FILE.csv] [--dump-steps N,...]
+//   nscd bench-step --from RUN,... [--snapshot NAME] [--steps 200] [--per-step FILE.csv] [--dump-steps N,...]
 //   (and the nsgs flags of `nscd solve`: --anderson, --sweep, --relaxation, ...)
 //
 // Each packing is deposited, inscribed with RCR, compacted under sigma0 for a fixed
@@ -13,6 +13,8 @@
 // compacted packing RUN/snapshots/compacted.h5 (at
 // equilibrium under sigma0 by the driver's criteria, friction on, top wall moving),
 // stepped as the driver steps it: the paper's workload, at the same state for every size.
+// --snapshot NAME starts from RUN/snapshots/NAME.h5 instead, a state of the shear itself
+// (eps_q_0.2000: the residual state, where the second half of a run is spent).
 
 #include "experiments/bench_step_command.hpp"
 
@@ -46,8 +48,9 @@ const std::vector<cli::OptionSpec>& bench_step_options() {
       {"solver", true, "backend (default nsgs)", "NAME"},
       {"tol", true, "solver tolerance (default 1e-4)", "T"},
       {"from", true, "biaxial run folders: time the first shear steps from their compacted packings", "RUN,..."},
+      {"snapshot", true, "with --from: start from RUN/snapshots/NAME.h5 (default compacted; e.g. eps_q_0.2000)", "NAME"},
       {"per-step", true, "with --from: write each timed step's contacts, sweeps, error and seconds as CSV", "FILE.csv"},
-      {"dump-steps", true, "with --from: write these shear steps' local problems (1-based) as RUN/dumps/shear_step_N.hdf5", "N,..."},
+      {"dump-steps", true, "with --from: write these shear steps' local problems (1-based) as RUN/dumps/shear_step_N.hdf5 (NAME_step_N.hdf5 with --snapshot)", "N,..."},
       {"help", false, "show this help"},
     };
     // The engine's nsgs defaults (time_stepping_solver_options): plain sweeps.
@@ -88,6 +91,9 @@ void print_row(int n, const Totals& t) {
 // drives them (drive_shear_walls, with RUN/parameters.toml).
 int bench_shear(const std::vector<std::string>& runs, int steps, const cli::Arguments& args,
                 const std::vector<int>& dump_steps) {
+  const std::string name = args.text("snapshot", "compacted");
+  if (name.empty() || name.find('/') != std::string::npos || name == "." || name == "..")
+    throw cli::UsageError("option --snapshot: '" + name + "' is not a snapshot name (a file name in RUN/snapshots, without .h5)");
   // --per-step FILE.csv: one line per timed step (written at the end, atomically).
   std::optional<std::ostringstream> per_step;
   if (args.has("per-step")) {
@@ -97,11 +103,14 @@ int bench_shear(const std::vector<std::string>& runs, int steps, const cli::Argu
     *per_step << "run,step,contacts,sweeps,error,converged,seconds\n";
   }
   namespace fs = std::filesystem;
-  std::printf("Biaxial shear from compacted packings, %d timed steps each\n\n", steps);
+  if (name == "compacted")
+    std::printf("Biaxial shear from compacted packings, %d timed steps each\n\n", steps);
+  else
+    std::printf("Biaxial shear from the runs' snapshots %s.h5, %d timed steps each\n\n", name.c_str(), steps);
   std::printf(kHeader, "particles", "contacts", "s/particle", "detect%", "assembly%", "solve%", "update%", "iter/step",
               "vs LMGC90*");
   for (const std::string& run : runs) {
-    const std::string snapshot = (fs::path(run) / "snapshots" / "compacted.h5").string();
+    const std::string snapshot = (fs::path(run) / "snapshots" / (name + ".h5")).string();
     const std::string parameters = (fs::path(run) / "parameters.toml").string();
     if (!fs::exists(snapshot)) throw cli::UsageError("option --from: " + snapshot + " does not exist");
     if (!fs::exists(parameters)) throw cli::UsageError("option --from: " + parameters + " does not exist");
@@ -138,7 +147,9 @@ int bench_shear(const std::vector<std::string>& runs, int steps, const cli::Argu
                   << '\n';
       // The step's local problem (assembled after the timing) with its warm start as /guesses/1.
       if (std::find(dump_steps.begin(), dump_steps.end(), k + 1) != dump_steps.end())
-        sim.dump_step((fs::path(run) / "dumps" / ("shear_step_" + std::to_string(k + 1) + ".hdf5")).string());
+        sim.dump_step((fs::path(run) / "dumps" /
+                       ((name == "compacted" ? std::string("shear") : name) + "_step_" + std::to_string(k + 1) + ".hdf5"))
+                          .string());
     }
     print_row(particles, t);
   }
@@ -202,6 +213,7 @@ int bench_step_command(int argc, char** argv) {
   }
   if (!dump_steps.empty() && !args.has("from")) throw cli::UsageError("option --dump-steps: needs --from");
   if (args.has("per-step") && !args.has("from")) throw cli::UsageError("option --per-step: needs --from");
+  if (args.has("snapshot") && !args.has("from")) throw cli::UsageError("option --snapshot: needs --from");
   if (args.has("from")) {
     for (const char* o : {"particles", "eta", "settle", "solver", "tol"})
       if (args.has(o))

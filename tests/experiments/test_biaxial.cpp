@@ -259,6 +259,24 @@ TEST_CASE("biaxial with eps_q_max = 0 compacts only and bench-step --from times 
   const auto orphan = run_command(nscd_binary() + " bench-step --per-step " + csv);
   CHECK(orphan.exit_code == 2);
   CHECK_THAT(orphan.output, Catch::Matchers::Contains("option --per-step: needs --from"));
+
+  // --snapshot NAME: the shear from RUN/snapshots/NAME.h5 (here a copy of the compacted
+  // packing), its dumps named after it; a bad or missing name is refused.
+  fs::copy_file(out + "/snapshots/compacted.h5", out + "/snapshots/later.h5");
+  const auto later = run_command(nscd_binary() + " bench-step --from " + out + " --snapshot later --steps 2 --dump-steps 1");
+  INFO(later.output);
+  REQUIRE(later.exit_code == 0);
+  CHECK_THAT(later.output, Catch::Matchers::Contains("snapshots later.h5, 2 timed steps"));
+  CHECK(read_fclib(out + "/dumps/later_step_1.hdf5").local.contacts() > 0);
+  const auto absent = run_command(nscd_binary() + " bench-step --from " + out + " --snapshot eps_q_0.5000");
+  CHECK(absent.exit_code == 2);
+  CHECK_THAT(absent.output, Catch::Matchers::Contains("eps_q_0.5000.h5 does not exist"));
+  const auto escape = run_command(nscd_binary() + " bench-step --from " + out + " --snapshot ../x");
+  CHECK(escape.exit_code == 2);
+  CHECK_THAT(escape.output, Catch::Matchers::Contains("option --snapshot: '../x' is not a snapshot name"));
+  const auto alone = run_command(nscd_binary() + " bench-step --snapshot later");
+  CHECK(alone.exit_code == 2);
+  CHECK_THAT(alone.output, Catch::Matchers::Contains("option --snapshot: needs --from"));
 }
 
 TEST_CASE("drive_shear_walls: sigma0 on the right wall, the top wall's speed ramped over shear_ramp_steps", "[biaxial]") {
