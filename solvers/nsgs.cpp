@@ -312,13 +312,31 @@ struct Packed {
     __builtin_prefetch(data.diagonal.data() + static_cast<std::size_t>(a) * D * D);
   }
   Vector* velocity() { return &v; }
-  // v = G r from scratch (the scratch slot stays 0).
-  void restart(const double* r) { factor_velocity(G, r, v); }
+  // v = G r from scratch, on the records (contacts with r_a = 0 add nothing; padding
+  // and the scratch slot get 0).
+  void restart(const double* r) {
+    v.setZero();
+    const int nc = static_cast<int>(data.records.size());
+    for (int a = 0; a < nc; ++a) {
+      bool zero = true;
+      for (int i = 0; i < D; ++i) zero = zero && r[D * a + i] == 0.0;
+      if (!zero) impulse_changed(a, r + D * a);
+    }
+  }
   // u = H^T v + q with v = G r recomputed (no drift from the sweeps' updates).
   void velocities(const double* r, const Vector& q, Vector& u) {
     restart(r);
-    u.noalias() = H.transpose() * v.head(H.rows());
-    u += q;
+    const int nc = static_cast<int>(data.records.size());
+    for (int a = 0; a < nc; ++a) {
+      const auto& rec = data.records[a];
+      double vk[K];
+      for (int k = 0; k < K; ++k) vk[k] = v[rec.dof[k]];
+      for (int i = 0; i < D; ++i) {
+        double acc = q[D * a + i];
+        for (int k = 0; k < K; ++k) acc += rec.h[i][k] * vk[k];
+        u[D * a + i] = acc;
+      }
+    }
   }
 };
 
