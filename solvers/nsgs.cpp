@@ -264,14 +264,10 @@ struct PackedFactors {
 template <int D, int K, bool kDiagonalMass>
 struct Packed {
   using Data = PackedFactors<D, K>;
-  const SparseMatrix& H;
-  const SparseMatrix& G;
   const Data& data;
   Vector v;  // ndof + 1: G r, then the scratch slot (always 0)
 
-  Packed(const DelassusFactors& factors, const Data& packed) : H(factors.H), G(factors.G), data(packed) {
-    v.setZero(H.rows() + 1);
-  }
+  explicit Packed(const Data& packed) : data(packed) { v.setZero(packed.inverse_mass.size()); }
 
   const double* diagonal_block(int a) const {
     return data.has_diagonal[a] ? data.diagonal.data() + static_cast<std::size_t>(a) * D * D : nullptr;
@@ -775,10 +771,10 @@ SolverReport solve_packed(const LocalProblem& problem, const SolverOptions& opti
                           SolverReport report) {
   const PackedFactors<D, K> packed(problem.factors, problem.contacts());
   if (packed.diagonal_mass) {
-    Packed<D, K, true> op(problem.factors, packed);
+    Packed<D, K, true> op(packed);
     return solve_fixed<D>(problem, options, op, solution, std::move(report));
   }
-  Packed<D, K, false> op(problem.factors, packed);
+  Packed<D, K, false> op(packed);
   return solve_fixed<D>(problem, options, op, solution, std::move(report));
 }
 
