@@ -53,8 +53,10 @@ struct BiaxialParameters {
   // nsgs: Anderson memory (0 = off). 2 for the quick and small presets, 0 for paper:
   // with 6 seeds x 8 eta of the quick preset the measured quantities (sin phi*, solid
   // fraction, z, sliding fraction) agree with plain sweeps within 2.1 standard errors,
-  // with no common sign, and the sweep runs 1.6x faster; on the shear at 8000 and 13000
-  // particles mixing was 10 % and 19 % slower than plain sweeps (README, contact engine).
+  // with no common sign, and the sweep runs 1.6x faster. At 13000 particles mixing is
+  // 19 % slower than plain sweeps at the start of the shear and within the noise
+  // (1.97e-5 against 2.09e-5 s per particle-step) in its residual state (README,
+  // contact engine), so the paper preset keeps plain sweeps.
   int anderson_memory = 2;
   double alert_fraction = 0.2;         // alert distance / r_min
   double overlap_correction = 0.05;    // fraction of an overlap removed per step (StepOptions)
