@@ -8,6 +8,9 @@
 #include "solvers/solver.hpp"
 #include "support.hpp"
 
+#include <string>
+#include <utility>
+
 using namespace nscd;
 
 namespace {
@@ -182,46 +185,11 @@ TEST_CASE("nsgs predicted checks stop near the first converged sweep with few ev
   if (reference.iterations > 50) CHECK(report.history.size() <= reference.history.size() / 3);
 }
 
-// nsgs.anderson_memory: Anderson acceleration of the sweeps. On the shared problems where
-// plain Gauss-Seidel is slow it takes several times fewer sweeps to the same tolerance
-// (measured: Capsules 1240 -> 96, fc2d_02020 1064 -> 202, SliderCrank 266 -> 3), and it
-// never takes more on the others; the iterate stays admissible (r_a in K_a).
-TEST_CASE("nsgs with Anderson acceleration: fewer sweeps to the same error, admissible iterates", "[shared][nsgs]") {
-  const std::string name = GENERATE(from_range(test::shared_problem_files()));
-  INFO(name);
-  const FclibFile file = read_fclib(test::shared_problem(name));
-  auto solver = find_solver("nsgs")->make();
-  SolverOptions plain;
-  plain.tolerance = 1e-6;
-  plain.max_iterations = 20000;
-  plain.nsgs.anderson_memory = 0;
-  SolverOptions accelerated = plain;
-  accelerated.nsgs.anderson_memory = 2;
-  Solution s1, s2;
-  const SolverReport gs = solve_file(file, *solver, plain, s1);
-  const SolverReport aa = solve_file(file, *solver, accelerated, s2);
-  REQUIRE(gs.converged());
-  CHECK(aa.converged());
-  CHECK(independent_error(file, s2) <= 1e-6 * (1 + 1e-9));
-  CHECK(aa.iterations <= gs.iterations);
-  if (gs.iterations > 200) CHECK(3 * aa.iterations <= gs.iterations);
-  const int d = file.dimension();
-  for (int a = 0; a < file.contacts(); ++a) {
-    const double rn = s2.r[d * a];
-    const double rt = s2.r.segment(d * a + 1, d - 1).norm();
-    const double mu = file.kind == FclibKind::global ? file.global.mu[a] : file.local.mu[a];
-    CHECK(rn >= 0.0);
-    CHECK(rt <= mu * rn * (1 + 1e-12) + 1e-300);
-  }
-  WARN(name << ": " << gs.iterations << " sweeps plain, " << aa.iterations << " with Anderson (memory 2)");
-}
-
-// Larger Anderson memories: the first pass keeps up to 7 other columns in registers and
-// takes the rest as dot products after it (nsgs.cpp, Anderson::step); both paths mix.
-TEST_CASE("nsgs with a larger Anderson memory: converged, admissible, fewer sweeps than plain", "[shared][nsgs]") {
-  const std::string name = GENERATE(as<std::string>{}, "Capsules-i125-1213.hdf5", "fc2d_granularflowonwall_02020_00213.hdf5");
-  const int memory = GENERATE(5, 12);
-  INFO(name << ", memory " << memory);
+// Solves a shared problem to 1e-6 with plain sweeps and with Anderson memory `memory`;
+// checks that both converge, that the mixed solution has the error and stays admissible
+// (r_a in K_a), and returns the two sweep counts {plain, mixed}.
+namespace {
+std::pair<int, int> anderson_against_plain(const std::string& name, int memory) {
   const FclibFile file = read_fclib(test::shared_problem(name));
   auto solver = find_solver("nsgs")->make();
   SolverOptions plain;
@@ -236,11 +204,37 @@ TEST_CASE("nsgs with a larger Anderson memory: converged, admissible, fewer swee
   REQUIRE(gs.converged());
   CHECK(aa.converged());
   CHECK(independent_error(file, s2) <= 1e-6 * (1 + 1e-9));
-  CHECK(3 * aa.iterations <= gs.iterations);
   const int d = file.dimension();
   for (int a = 0; a < file.contacts(); ++a) {
-    CHECK(s2.r[d * a] >= 0.0);
-    CHECK(s2.r.segment(d * a + 1, d - 1).norm() <= file.local.mu[a] * s2.r[d * a] * (1 + 1e-12) + 1e-300);
+    const double rn = s2.r[d * a];
+    const double rt = s2.r.segment(d * a + 1, d - 1).norm();
+    const double mu = file.kind == FclibKind::global ? file.global.mu[a] : file.local.mu[a];
+    CHECK(rn >= 0.0);
+    CHECK(rt <= mu * rn * (1 + 1e-12) + 1e-300);
   }
-  WARN(name << ": " << gs.iterations << " sweeps plain, " << aa.iterations << " with memory " << memory);
+  WARN(name << ": " << gs.iterations << " sweeps plain, " << aa.iterations << " with Anderson memory " << memory);
+  return {gs.iterations, aa.iterations};
+}
+}  // namespace
+
+// nsgs.anderson_memory: Anderson acceleration of the sweeps. On the shared problems where
+// plain Gauss-Seidel is slow it takes several times fewer sweeps to the same tolerance
+// (measured: Capsules 1240 -> 96, fc2d_02020 1064 -> 202, SliderCrank 266 -> 3), and it
+// never takes more on the others; the iterate stays admissible (r_a in K_a).
+TEST_CASE("nsgs with Anderson acceleration: fewer sweeps to the same error, admissible iterates", "[shared][nsgs]") {
+  const std::string name = GENERATE(from_range(test::shared_problem_files()));
+  INFO(name);
+  const auto [plain, mixed] = anderson_against_plain(name, 2);
+  CHECK(mixed <= plain);
+  if (plain > 200) CHECK(3 * mixed <= plain);
+}
+
+// Larger Anderson memories: the first pass keeps up to 7 other columns in registers and
+// takes the rest as dot products after it (nsgs.cpp, Anderson::step); both paths mix.
+TEST_CASE("nsgs with a larger Anderson memory: converged, admissible, fewer sweeps than plain", "[shared][nsgs]") {
+  const std::string name = GENERATE(as<std::string>{}, "Capsules-i125-1213.hdf5", "fc2d_granularflowonwall_02020_00213.hdf5");
+  const int memory = GENERATE(5, 12);
+  INFO(name << ", memory " << memory);
+  const auto [plain, mixed] = anderson_against_plain(name, memory);
+  CHECK(3 * mixed <= plain);
 }
