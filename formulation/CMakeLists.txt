@@ -15,3 +15,10 @@ target_link_libraries(nscd_fclib
   PUBLIC nscd_formulation
   PRIVATE nscd_hdf5)
 nscd_public_headers(formulation fclib.hpp)
+
+# The problem zoo (zoo/): synthetic local problems for nscd stress, the kernel benchmark
+# and the tests; built on nscd_formulation only, not installed.
+if(NSCD_BUILD_CLI OR NSCD_BUILD_TESTS)
+  add_library(nscd_problem_zoo STATIC zoo/granular_lattice.cpp zoo/hard_cases.cpp zoo/random.cpp)
+  target_link_libraries(nscd_problem_zoo PUBLIC nscd_formulation PRIVATE nscd_warnings)
+endif()

@@ -5,7 +5,7 @@
               parameters.toml), read_pdf_csv (pdf_fn.csv, pdf_ft.csv), read_snapshot
               (snapshots/*.h5, contact/snapshot.hpp), list_snapshots
   analysis    grouped_contacts (an ss pair = one contact), network (floating particles
-              found as in experiments/analysis.hpp), pdf_fit_lines, spearman, linear_fit
+              found as in experiments/granular/analysis.hpp), pdf_fit_lines, spearman, linear_fit
   drawing     draw_packing (true particle shapes + force network), plot_force_pdf
   writing     write_png (savefig to a temporary name in the same folder, then os.replace)
   style       apply_style, TYPE_COLORS, TYPE_NAMES, eta_color
@@ -320,7 +320,7 @@ def linear_fit(x, y):
 
 # ------------------------------------------------------------------------------ forces
 def grouped_contacts(snap):
-    """One entry per contact, an ss pair's points summed (experiments/analysis.hpp):
+    """One entry per contact, an ss pair's points summed (experiments/granular/analysis.hpp):
     dict of arrays i, j, type, fx, fy (resultant force on i, N), fn (F . normalised sum of
     normals), px, py (mean point), wall_i, wall_j (bool)."""
     c, b = snap["contacts"], snap["bodies"]
@@ -357,7 +357,7 @@ def grouped_contacts(snap):
 def network(snap, g=None, threshold=0.0, min_contacts=2, cascade=False):
     """Force-bearing contacts (fn > threshold * mean fn of all grouped contacts) and
     floating particles (fewer than min_contacts force-bearing contacts: in one pass, the
-    paper's definition and experiments/analysis.hpp's default; with cascade=True also
+    paper's definition and experiments/granular/analysis.hpp's default; with cascade=True also
     when the contacts of floating neighbours are taken away, repeatedly), walls kept.
     Returns (g, bearing, in_network, floating) with boolean arrays per grouped contact
     (in_network: force-bearing with no floating end) / per body."""
@@ -558,12 +558,12 @@ def packing_figure(snap, mode, title):
 
 
 # ------------------------------------------------------------------------- force pdfs
-PDF_MIN_COUNT = 10   # experiments/analysis.hpp PdfFitOptions::min_count
+PDF_MIN_COUNT = 10   # experiments/granular/analysis.hpp PdfFitOptions::min_count
 
 
 def pdf_fit_lines(pdf, alpha=None, beta=None, min_count=PDF_MIN_COUNT):
     """The paper's laws P = P_above exp(-alpha (f - 1)) for f > 1 and P = P_below f^beta for
-    f < 1, as experiments/analysis.hpp fits them (ln density, weighted by the count, bins
+    f < 1, as experiments/granular/analysis.hpp fits them (ln density, weighted by the count, bins
     with >= min_count samples). With alpha / beta given (the C++ summary's values) only the
     prefactor is fitted (weighted mean of the residual); else both. Returns a dict with
     alpha, beta, P_above, P_below, f_above (x range), f_below, source."""

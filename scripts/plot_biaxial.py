@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Plots of one `nscd biaxial` run folder (experiments/biaxial.hpp), written to RUN_DIR/plots/:
+"""Plots of one `nscd biaxial` run folder (experiments/granular/biaxial.hpp), written to RUN_DIR/plots/:
 
   q_over_p.png               q/p against eps_q (residual window and (q/p)* from summary.toml if present)
   volumetric_strain.png      -eps_p (dilation > 0) against eps_q
@@ -140,7 +140,7 @@ def quasi_static_verdict(summary):
 
 
 def plot_quasi_static(series, summary, label, path):
-    """The quasi-static check's series (experiments/quasi_static.hpp) and its verdict."""
+    """The quasi-static check's series (experiments/granular/quasi_static.hpp) and its verdict."""
     fig, axes = plt.subplots(2, 2, figsize=(11.0, 7.5), sharex=True)
     (a1, a2), (a3, a4) = axes
     for ax in axes.flat:

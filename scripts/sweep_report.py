@@ -2,7 +2,7 @@
 """Comparison of an elongation sweep of `nscd biaxial` runs with Azema & Radjai (2010).
 
 A sweep folder holds run folders named eta_E_seed_S (E like 0.30, S an integer), each with
-summary.toml (keys: experiments/biaxial_summary.hpp), series.csv, pdf_fn.csv, pdf_ft.csv and
+summary.toml (keys: experiments/granular/biaxial_summary.hpp), series.csv, pdf_fn.csv, pdf_ft.csv and
 snapshots/. Writes
 
   SWEEP_DIR/comparison.csv   one row per eta: for every quantity Q of the paper's table
@@ -122,7 +122,7 @@ Q = [
     ("weak_fraction", "weak-force proportion", "up", "l. 1199: grows from 60 % to 70 %"),
     ("sliding_fraction", "sliding fraction", "up", "l. 1095: grows with η"),
 ]
-# The connectivity under the four definitions of experiments/analysis.hpp (ConnectivityDefinitions).
+# The connectivity under the four definitions of experiments/granular/analysis.hpp (ConnectivityDefinitions).
 DEFINITIONS = [("paper", "the paper's: one pass, f_n > 0 (the headline z, P(c), floating fraction)"),
                ("paper_threshold", "one pass, f_n > 1 % of the mean f_n"),
                ("cascade", "cascade removal (the 2-core), f_n > 0: nscd's earlier headline"),
@@ -519,7 +519,7 @@ def write_md(path, runs, etas, table, fits, crossings):
 
 
 QS_TEXT = """\
-Per run, over the residual window of series.csv (`experiments/quasi_static.hpp`): each wall's
+Per run, over the residual window of series.csv (`experiments/granular/quasi_static.hpp`): each wall's
 load over its nominal load (left and right: σ0 times the height; bottom and top: their mean),
 mean ± std; the Love-Weber σ_xx over σ0 and over the walls' σ_xx; E_kin/(p V); the solver steps
 whose status is not converged (over the shear, and in the residual window) with their largest

@@ -7,12 +7,12 @@ target_compile_definitions(nscd_catch_main PUBLIC
   NSCD_FCLIB_PROBLEMS="${NSCD_TEST_PROBLEMS}")
 
 foreach(layer formulation solvers contact experiments)
-  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/*.cpp)
+  file(GLOB_RECURSE sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/*.cpp)
   if(sources)
     add_executable(test_${layer} ${sources})
     target_include_directories(test_${layer} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     # Each layer's tests link that layer only (and what it stands on).
-    target_link_libraries(test_${layer} PRIVATE nscd_catch_main nscd_${layer} nscd_fclib nscd_warnings
+    target_link_libraries(test_${layer} PRIVATE nscd_catch_main nscd_${layer} nscd_problem_zoo nscd_fclib nscd_warnings
                           nscd_hdf5 nscd_suitesparse)
     target_compile_definitions(test_${layer} PRIVATE NSCD_BINARY_DIR="${PROJECT_BINARY_DIR}"
                                NSCD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -164,7 +164,7 @@ TEST_CASE("ipm solves a global problem with a non-diagonal mass matrix", "[ipm]"
 
 TEST_CASE("ipm solves normal-only (d = 1) problems", "[ipm]") {
   std::mt19937 rng(3);
-  const LocalProblem two_d = test::random_dense_problem(20, 0.0, 0.0, rng);
+  const LocalProblem two_d = zoo::random_dense(20, 0.0, 0.0, rng);
   LocalProblem normal;
   normal.dimension = 1;
   normal.mu = two_d.mu;

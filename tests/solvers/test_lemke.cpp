@@ -19,7 +19,7 @@ TEST_CASE("lemke: frictionless SPD problems have one solution, the one nsgs find
   std::mt19937 rng(11);
   for (int contacts : {1, 2, 5, 12, 30}) {
     INFO(contacts << " contacts");
-    const LocalProblem p = random_dense_problem(contacts, 0.0, 0.0, rng);
+    const LocalProblem p = zoo::random_dense(contacts, 0.0, 0.0, rng);
     Solution lemke, nsgs;
     const SolverReport report = solve_with("lemke", p, 1e-12, lemke);
     CHECK(report.status == SolverStatus::converged);
@@ -34,7 +34,7 @@ TEST_CASE("lemke: frictional SPD problems are solved to round-off", "[lemke]") {
   for (double mu : {0.1, 0.5, 1.0}) {
     for (int contacts : {3, 10, 40}) {
       INFO(contacts << " contacts, mu " << mu);
-      const LocalProblem p = random_dense_problem(contacts, mu, 0.0, rng);
+      const LocalProblem p = zoo::random_dense(contacts, mu, 0.0, rng);
       Solution s;
       const SolverReport report = solve_with("lemke", p, 1e-12, s);
       CHECK(report.status == SolverStatus::converged);
@@ -114,7 +114,7 @@ TEST_CASE("lemke: ways to stop are statuses", "[lemke]") {
   }
   SECTION("the pivot cap is max_iterations") {
     std::mt19937 rng(13);
-    const LocalProblem p = random_dense_problem(10, 0.5, 0.0, rng);
+    const LocalProblem p = zoo::random_dense(10, 0.5, 0.0, rng);
     SolverOptions options;
     options.max_iterations = 3;
     const SolverReport report = find_solver("lemke")->make()->solve(p, options, s);
@@ -122,7 +122,7 @@ TEST_CASE("lemke: ways to stop are statuses", "[lemke]") {
     CHECK(report.iterations == 3);
   }
   SECTION("an overflowing problem is diverged, never non-finite impulses") {
-    const LocalProblem p = nscd::test::overflowing_problem();
+    const LocalProblem p = zoo::overflowing();
     const SolverReport report = solve_with("lemke", p, 1e-12, s);
     CHECK(report.status == SolverStatus::diverged);
     CHECK(s.r.allFinite());

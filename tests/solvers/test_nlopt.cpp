@@ -18,7 +18,7 @@ TEST_CASE("nlopt agrees with lemke where the solution is unique (mu = 0, SPD W)"
   std::mt19937 rng(21);
   for (int contacts : {1, 3, 10, 30}) {
     INFO(contacts << " contacts");
-    const LocalProblem p = random_dense_problem(contacts, 0.0, 0.0, rng);
+    const LocalProblem p = zoo::random_dense(contacts, 0.0, 0.0, rng);
     Solution nlopt, lemke;
     const SolverReport report = solve_with("nlopt", p, 1e-12, nlopt, 10000);
     CHECK(report.status == SolverStatus::converged);
@@ -33,7 +33,7 @@ TEST_CASE("nlopt: frictional SPD problems converge; the error is recomputed", "[
   for (double mu : {0.1, 0.3, 0.6}) {
     for (int contacts : {2, 10, 40}) {
       INFO(contacts << " contacts, mu " << mu);
-      const LocalProblem p = random_dense_problem(contacts, mu, 0.0, rng);
+      const LocalProblem p = zoo::random_dense(contacts, mu, 0.0, rng);
       Solution s;
       const SolverReport report = solve_with("nlopt", p, 1e-10, s, 10000);
       CHECK(report.status == SolverStatus::converged);
@@ -53,7 +53,7 @@ TEST_CASE("nlopt: a non-symmetric W is solved with W itself, not its symmetric p
   std::mt19937 rng(23);
   for (double mu : {0.0, 0.3}) {
     INFO("mu " << mu);
-    const LocalProblem p = random_dense_problem(8, mu, 0.1, rng);
+    const LocalProblem p = zoo::random_dense(8, mu, 0.1, rng);
     Solution nlopt, lemke;
     const SolverReport report = solve_with("nlopt", p, 1e-11, nlopt, 10000);
     CHECK(report.status == SolverStatus::converged);
@@ -92,7 +92,7 @@ TEST_CASE("nlopt: ways to stop are statuses, never exceptions", "[nlopt]") {
   Solution s;
   SECTION("the outer iteration cap is max_iterations") {
     std::mt19937 rng(24);
-    const LocalProblem p = random_dense_problem(10, 0.5, 0.0, rng);
+    const LocalProblem p = zoo::random_dense(10, 0.5, 0.0, rng);
     SolverOptions options;
     options.max_iterations = 2;
     const SolverReport report = find_solver("nlopt")->make()->solve(p, options, s);
@@ -100,7 +100,7 @@ TEST_CASE("nlopt: ways to stop are statuses, never exceptions", "[nlopt]") {
     CHECK(report.iterations == 2);
   }
   SECTION("an overflowing problem is diverged, never non-finite impulses") {
-    const LocalProblem p = nscd::test::overflowing_problem();
+    const LocalProblem p = zoo::overflowing();
     SolverReport report;
     REQUIRE_NOTHROW(report = solve_with("nlopt", p, 1e-8, s, 10000));
     CHECK(report.status == SolverStatus::diverged);

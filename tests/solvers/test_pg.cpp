@@ -119,7 +119,7 @@ TEST_CASE("pg solves a frictionless SPD LCP to 1e-10 and agrees with nsgs", "[pg
 }
 
 TEST_CASE("pg: an overflowing problem is diverged, never non-finite impulses", "[pg]") {
-  const LocalProblem p = nscd::test::overflowing_problem();
+  const LocalProblem p = zoo::overflowing();
   for (bool scaling : {true, false}) {
     INFO("contact_scaling " << scaling);
     SolverOptions options;

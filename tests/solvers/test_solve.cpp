@@ -70,7 +70,7 @@ TEST_CASE("solver failure is the report's status, not an exception", "[solve]") 
   SolverOptions options;
   options.max_iterations = 2;
   options.tolerance = 1e-14;
-  const SolveResult result = solve(test::random_dense_problem(30, 0.5, 0.0, rng), "nsgs", options);
+  const SolveResult result = solve(zoo::random_dense(30, 0.5, 0.0, rng), "nsgs", options);
   CHECK(result.report.status == SolverStatus::max_iterations);
   CHECK(result.report.iterations == 2);
 }

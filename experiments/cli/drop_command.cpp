@@ -1,0 +1,316 @@
+// nscd drop: particles dropped into a box under gravity, snapshots of the settling
+// pile, and a picture of the packing with its force network (see drop_command.hpp).
+//
+//   nscd drop [--particles 300] [--eta 0.4] [--mu 0.5] [--wall-mu 0.5] [--seed 1]
+//             [--time 0.6] [--time-step 2e-4] [--snapshot-every 100]
+//             [--solver nsgs --tol 1e-5] --out DIR
+
+#include "experiments/cli/drop_command.hpp"
+
+#include "contact/snapshot.hpp"
+#include "contact/stepper.hpp"
+#include "experiments/cli/cli.hpp"
+#include "experiments/granular/deposition.hpp"
+
+#include <algorithm>
+#include <cstdlib>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+
+namespace nscd {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kGravity = 9.81;  // m/s^2, downward
+
+std::string exact(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+}  // namespace
+
+DropScene build_drop_scene(const DropParameters& p) {
+  if (p.particles < 1) throw std::invalid_argument("particles must be >= 1");
+  if (!(p.eta >= 0.0 && p.eta < 1.0)) throw std::invalid_argument("eta must be in [0, 1)");
+  if (!(p.r_min > 0.0) || !(p.r_max_ratio >= 1.0) || !(p.density > 0.0))
+    throw std::invalid_argument("r_min and density must be > 0 and r_max_ratio >= 1");
+  const double r_min = p.r_min, r_max = p.r_min * p.r_max_ratio;
+  const std::vector<double> radii = polydisperse_radii(p.particles, r_min, r_max, p.seed);
+
+  // Box width: the settled pile about 0.8 times as high as wide at solid fraction 0.8.
+  double area = 0.0;
+  for (double R : radii) {
+    const double rc = rcr_cap_radius(R, p.eta), hl = rcr_half_length(R, p.eta);
+    area += kPi * rc * rc + 4.0 * rc * hl;
+  }
+  const double width = std::max(std::sqrt(area / (0.8 * 0.8)), 2.0 * r_max + 2.0 * r_min);
+
+  // Rows of circumscribed circles, bottom up: a random gap in [0.1, 0.8] r_min before each
+  // circle, a random vertical offset inside the row's band of height 2 r_max; rows
+  // 0.4 r_min apart. No circle overlaps another or a wall.
+  std::mt19937_64 rng(p.seed * 6364136223846793005ULL + 1442695040888963407ULL);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const double pitch = 2.0 * r_max + 0.4 * r_min;
+  DropScene scene;
+  Bodies& b = scene.bodies;
+  double row_base = 0.5 * r_min, cursor = 0.0, top = 0.0;
+  for (double R : radii) {
+    double gap = r_min * (0.1 + 0.7 * unit(rng));
+    if (cursor + gap + 2.0 * R + 0.1 * r_min > width) {
+      row_base += pitch;
+      cursor = 0.0;
+      gap = r_min * (0.1 + 0.7 * unit(rng));
+    }
+    const double x = cursor + gap + R;
+    const double y = row_base + r_max + (2.0 * unit(rng) - 1.0) * 0.95 * (r_max - R);
+    cursor = x + R;
+    top = std::max(top, y + R);
+    const double theta = kPi * unit(rng);
+    if (p.eta > 0.0)
+      b.add_rcr(x, y, theta, rcr_cap_radius(R, p.eta), rcr_half_length(R, p.eta), p.density, 0);
+    else
+      b.add_disk(x, y, R, p.density, 0);
+  }
+  const double t = 2.0 * r_min;  // wall thickness
+  scene.width = width;
+  scene.wall_height = top + 2.0 * r_max;
+  scene.floor = b.add_wall(-t, -0.5 * t, width + t, -0.5 * t, t, 1.0, 1);
+  scene.left = b.add_wall(-0.5 * t, -t, -0.5 * t, scene.wall_height, t, 1.0, 1);
+  scene.right = b.add_wall(width + 0.5 * t, -t, width + 0.5 * t, scene.wall_height, t, 1.0, 1);
+  return scene;
+}
+
+StepOptions drop_step_options(const DropParameters& p) {
+  StepOptions o;
+  o.time_step = p.time_step;
+  o.theta = 0.5;
+  o.gravity = {0.0, -kGravity};
+  o.gravity_on = true;
+  o.detection.alert_distance = p.alert_fraction * p.r_min;
+  o.overlap_correction = p.overlap_correction;
+  o.solver = p.solver;
+  o.solver_options.tolerance = p.tolerance;
+  o.solver_options.max_iterations = p.max_iterations;
+  // check_every and nsgs.skip_after: the engine's (time_stepping_solver_options).
+  o.friction.set(0, 0, p.mu);
+  o.friction.set(0, 1, p.wall_mu);
+  o.friction.set(1, 1, 0.0);
+  return o;
+}
+
+// ------------------------------------------------------------------------ CLI
+
+namespace {
+
+const std::vector<cli::OptionSpec>& drop_options() {
+  static const std::vector<cli::OptionSpec> specs = {
+      {"particles", true, "number of particles (default 300)", "N"},
+      {"eta", true, "elongation of the rounded-cap rectangles, in [0, 1) (default 0.4; 0: disks)", "E"},
+      {"mu", true, "particle-particle friction coefficient (default 0.5)", "MU"},
+      {"wall-mu", true, "particle-wall friction coefficient (default 0.5)", "MU"},
+      {"seed", true, "seed of the sizes, positions and orientations (default 1)", "S"},
+      {"time", true, "simulated time in seconds (default 0.6)", "T"},
+      {"time-step", true, "time step in seconds (default 2e-4)", "H"},
+      {"snapshot-every", true, "steps between snapshots (default 100)", "K"},
+      {"solver", true, "contact solver backend (default nsgs)", "NAME"},
+      {"tol", true, "solver tolerance per step (default 1e-5)", "T"},
+      {"out", true, "the run's folder (created)", "DIR"},
+      {"quiet", false, "no progress line"},
+      {"no-plot", false, "skip the picture (scripts/plot_packing.py)"},
+      {"help", false, "show this help"},
+  };
+  return specs;
+}
+
+std::string format_duration(double s) {
+  char buf[32];
+  if (s >= 60) std::snprintf(buf, sizeof buf, "%dm%02ds", int(s / 60), int(std::fmod(s, 60)));
+  else std::snprintf(buf, sizeof buf, "%.1fs", s);
+  return buf;
+}
+
+std::string quoted(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+// Runs scripts/plot_packing.py on the snapshot with /usr/bin/python3 (or $NSCD_PYTHON, which
+// the tests use to play a machine without it); empty on success, else one line saying why not.
+std::string plot_packing(const std::string& snapshot, const std::string& png) {
+  const char* env = std::getenv("NSCD_PYTHON");
+  const std::string python = env && *env ? env : "/usr/bin/python3";
+  const std::string script = std::string(NSCD_SOURCE_DIR) + "/scripts/plot_packing.py";
+  if (!fs::exists(python)) return "no " + python;
+  if (!fs::exists(script)) return "no " + script;
+  const std::string command = quoted(python) + " " + quoted(script) + " " + quoted(snapshot) + " --out " + quoted(png) + " 2>&1";
+  FILE* pipe = ::popen(command.c_str(), "r");
+  if (!pipe) return "cannot run " + python;
+  std::string output;
+  char buffer[4096];
+  while (std::size_t n = std::fread(buffer, 1, sizeof buffer, pipe)) output.append(buffer, n);
+  const int status = ::pclose(pipe);
+  if (status == 0 && fs::exists(png)) return "";
+  // The last non-empty line of the script's output says why.
+  std::string last, line;
+  std::istringstream lines(output);
+  while (std::getline(lines, line))
+    if (!line.empty()) last = line;
+  return last.empty() ? "plot_packing.py failed" : last;
+}
+
+}  // namespace
+
+int drop_command(int argc, char** argv) {
+  cli::Arguments args(argc, argv, 2, drop_options());
+  if (args.has("help")) {
+    std::cout << "usage: nscd drop [--particles N] [--eta E] [--mu MU] [--wall-mu MU] [--seed S] [--time T]\n"
+                 "                 [--time-step H] [--snapshot-every K] [--solver NAME --tol T] --out DIR\n\n"
+                 "Drops rounded-cap rectangles into a box (floor and two side walls) under gravity and lets\n"
+                 "them settle (Moreau-Jean, theta 0.5). Writes DIR/series.csv (one row per step),\n"
+                 "DIR/snapshots/step_XXXXXX.h5 and DIR/packing.png (the last snapshot with its force network).\n\n"
+                 "options:\n"
+              << cli::help_text(drop_options());
+    return 0;
+  }
+  DropParameters p;
+  p.particles = args.integer("particles", p.particles, 1);
+  p.eta = args.real("eta", p.eta);
+  if (!(p.eta >= 0.0 && p.eta < 1.0)) throw cli::UsageError("option --eta: must be in [0, 1) (got " + args.text("eta", "") + ")");
+  p.mu = args.real("mu", p.mu);
+  if (!(p.mu >= 0.0)) throw cli::UsageError("option --mu: must be >= 0 (got " + args.text("mu", "") + ")");
+  p.wall_mu = args.real("wall-mu", p.wall_mu);
+  if (!(p.wall_mu >= 0.0)) throw cli::UsageError("option --wall-mu: must be >= 0 (got " + args.text("wall-mu", "") + ")");
+  p.seed = static_cast<std::uint64_t>(args.integer("seed", static_cast<int>(p.seed), 0));
+  p.time = args.positive("time", p.time);
+  p.time_step = args.positive("time-step", p.time_step);
+  if (p.time / p.time_step > 1e9)
+    throw cli::UsageError("option --time: more than 1e9 steps of --time-step " + args.text("time-step", "2e-4"));
+  p.snapshot_every = args.integer("snapshot-every", p.snapshot_every, 1);
+  p.solver = args.text("solver", p.solver);
+  if (!find_solver(p.solver))
+    throw cli::UsageError("option --solver: unknown backend '" + p.solver + "' (known: " + solver_names() + ")");
+  p.tolerance = args.positive("tol", p.tolerance);
+  if (!args.positional().empty()) throw cli::UsageError("unexpected argument '" + args.positional()[0] + "'");
+  if (!args.has("out")) throw cli::UsageError("option --out is required");
+  const std::string out = args.text("out", "");
+  cli::check_output_folder(out, "out");
+  if (fs::exists(fs::path(out) / "series.csv"))
+    throw cli::UsageError("option --out: " + out + " already holds a run (series.csv); use another folder");
+  const bool quiet = args.has("quiet");
+
+  DropScene scene = build_drop_scene(p);
+  const StepOptions options = drop_step_options(p);
+  if (std::string why = options.validate(); !why.empty()) throw cli::UsageError(why);
+  const int particles = p.particles;
+  double total_mass = 0.0, potential = 0.0, pile_top = 0.0;
+  for (int k = 0; k < particles; ++k) {
+    total_mass += scene.bodies.mass[k];
+    potential += scene.bodies.mass[k] * kGravity * scene.bodies.y[k];
+  }
+  const double weight = total_mass * kGravity;
+  const Metadata metadata = {{"command", "drop"},
+                             {"particles", std::to_string(p.particles)},
+                             {"eta", exact(p.eta)},
+                             {"mu", exact(p.mu)},
+                             {"wall_mu", exact(p.wall_mu)},
+                             {"seed", std::to_string(p.seed)},
+                             {"r_min", exact(p.r_min)},
+                             {"width", exact(scene.width)},
+                             {"weight", exact(weight)},
+                             {"initial_potential_energy", exact(potential)}};
+
+  const fs::path dir(out);
+  fs::create_directories(dir / "snapshots");
+  Simulation sim(std::move(scene.bodies), options);
+  const long long steps = std::max(1LL, static_cast<long long>(std::ceil(p.time / p.time_step - 1e-9)));
+
+  std::ostringstream series;
+  series << "step,time,kinetic_energy,contacts,iterations,error,max_penetration,support_over_weight\n";
+  series.precision(9);
+  std::string last_snapshot;
+  auto snapshot = [&]() {
+    char name[40];
+    std::snprintf(name, sizeof name, "step_%06lld.h5", sim.step_index());
+    last_snapshot = (dir / "snapshots" / name).string();
+    write_snapshot(last_snapshot, sim, metadata);
+    cli::write_text_atomically((dir / "series.csv").string(), series.str());
+  };
+  snapshot();
+
+  using Clock = std::chrono::steady_clock;
+  const auto start = Clock::now();
+  auto last_report = start;
+  BodyForces forces;
+  long long unconverged = 0;
+  double max_penetration = 0.0, ek = 0.0, support = 0.0;
+  int contacts = 0;
+  for (long long s = 1; s <= steps; ++s) {
+    const StepReport r = sim.step();
+    if (!r.solver.converged()) ++unconverged;
+    const Bodies& b = sim.bodies();
+    ek = kinetic_energy(b);
+    double penetration = 0.0;
+    for (double g : sim.contacts().gap) penetration = std::max(penetration, -g);
+    max_penetration = std::max(max_penetration, penetration);
+    sim.contact_forces(forces);
+    double wall_fy = 0.0;
+    for (int k = particles; k < b.size(); ++k) wall_fy += forces.fy[k];
+    support = -wall_fy / weight;  // the walls push the particles up by -(force on the walls)
+    contacts = r.contacts;
+    series << r.step << ',' << r.time << ',' << ek << ',' << r.contacts << ',' << r.solver.iterations << ','
+           << r.solver.error << ',' << penetration << ',' << support << '\n';
+    if (s % p.snapshot_every == 0 || s == steps) snapshot();
+    const auto now = Clock::now();
+    if (!quiet && (std::chrono::duration<double>(now - last_report).count() > 0.25 || s == steps)) {
+      last_report = now;
+      const double elapsed = std::chrono::duration<double>(now - start).count();
+      std::fprintf(stderr, "\r[drop] t %.3f/%.3f s  step %lld/%lld  Ek %.2e J  contacts %d  %.0f steps/s  ETA %s    ",
+                   r.time, p.time, s, steps, ek, r.contacts, s / std::max(elapsed, 1e-9),
+                   format_duration(elapsed / s * (steps - s)).c_str());
+      std::fflush(stderr);
+    }
+  }
+  if (!quiet) std::fprintf(stderr, "\n");
+  const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  {
+    const Bodies& b = sim.bodies();
+    for (int k = 0; k < particles; ++k) pile_top = std::max(pile_top, b.y[k] + b.radius[k] + b.half_length[k]);
+  }
+
+  std::string picture = "packing.png";
+  if (!args.has("no-plot")) {
+    const std::string png = (dir / "packing.png").string();
+    if (std::string why = plot_packing(last_snapshot, png); !why.empty()) {
+      std::fprintf(stderr, "nscd drop: packing.png not drawn (%s); the snapshots are complete\n", why.c_str());
+      picture.clear();
+    }
+  } else {
+    picture.clear();
+  }
+  double final_penetration = 0.0;
+  for (double g : sim.contacts().gap) final_penetration = std::max(final_penetration, -g);
+  const std::string short_steps =
+      unconverged ? ", " + std::to_string(unconverged) + " steps short of the solver tolerance" : "";
+  std::printf(
+      "nscd drop: %d particles, %.3g s in %lld steps (%s); final Ek %.2e J (%.1e of the initial m g h), %d contacts, "
+      "walls carry %.3f of the weight, penetration %.2g r_min at the end (%.2g at most)%s, pile height %.3g m; "
+      "results in %s (series.csv, snapshots/%s)\n",
+      particles, sim.time(), steps, format_duration(seconds).c_str(), ek, ek / potential, contacts, support,
+      final_penetration / p.r_min, max_penetration / p.r_min, short_steps.c_str(), pile_top, out.c_str(),
+      picture.empty() ? "" : ", packing.png");
+  return 0;
+}
+
+}  // namespace nscd

@@ -1,0 +1,147 @@
+#pragma once
+// The biaxial compression test of Azema & Radjai (2010), section II.C, and
+// docs/biaxial.md: deposition, isotropic compaction (friction and
+// gravity off, right and top walls pushed by sigma0), then vertical compression at
+// constant top-wall velocity with the right wall keeping sigma0 (friction 0.5 between
+// particles, 0 with the walls). Each run lives in one folder:
+//
+//   parameters.toml      every parameter used (preset + config file + --set overrides)
+//   series.csv           one row per sample: the time series of the paper's section III
+//   snapshots/           HDF5 snapshots (contact/snapshot.hpp) at eps_q intervals, each
+//                        with an XDMF file for ParaView beside it (NAME.xdmf, arrays in
+//                        snapshots/xdmf/NAME.h5; experiments/granular/xdmf.hpp)
+//   checkpoint.h5        the latest checkpoint (a snapshot with the driver's state in its
+//                        metadata): `--resume` continues from it, bit for bit
+//   summary.toml         residual-state averages, written at the end
+//
+// Strain convention (experiments/granular/analysis.hpp): eps_1 = -ln(h/h0), eps_2 = -ln(l/l0),
+// eps_q = eps_1 - eps_2 >= 0 under compression, eps_p = eps_1 + eps_2 (> 0 contraction).
+
+#include "experiments/granular/config.hpp"
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace nscd {
+
+struct BiaxialParameters {
+  std::string preset = "quick";
+  // Sample (paper II.C).
+  int particles = 400;                 // count
+  double eta = 0.0;                    // elongation of the RCR, in [0, 1)
+  std::uint64_t seed = 1;              // deposition order, sizes, orientations
+  double r_min = 1e-3;                 // smallest circumscribed radius R (m)
+  double r_max_ratio = 3.0;            // R_max / R_min
+  double density = 2600.0;             // kg/m^2 (2D)
+  // Loading.
+  double sigma0 = 1e3;                 // confining stress (N/m in 2D)
+  double mu_particles = 0.5;           // particle-particle friction during shear
+  double mu_walls = 0.0;               // particle-wall friction during shear
+  double inertia_number = 1e-3;        // target I = epsdot sqrt(m / p) fixing v_y
+  double eps_q_max = 0.15;             // end of the test; 0: compaction only (snapshots/compacted.h5)
+  // The top wall's speed rises linearly to v_y over the first shear steps (0: at once).
+  // Imposed at once on the packing at rest, v_y is a shock through a rigid packing:
+  // the first steps' problems are the hardest of the run.
+  int shear_ramp_steps = 0;            // steps, >= 0
+  // Numerics.
+  double time_step = 2e-4;             // s
+  double theta = 0.5;
+  std::string solver = "nsgs";
+  // Hybrid policy (StepOptions::fallback_solver): the backend that takes a step `solver`
+  // ends above the tolerance; "none": no fallback.
+  std::string fallback_solver = "none";
+  double tolerance = 1e-4;             // err of formulation.md §4 per step
+  int max_iterations = 2000;           // per step
+  // nsgs: Anderson memory (0 = off). 2 for the quick and small presets, 0 for paper:
+  // with 6 seeds x 8 eta of the quick preset the measured quantities (sin phi*, solid
+  // fraction, z, sliding fraction) agree with plain sweeps within 2.1 standard errors,
+  // with no common sign, and the sweep runs 1.6x faster. At 13000 particles mixing is
+  // 19 % slower than plain sweeps at the start of the shear and within the noise
+  // (1.97e-5 against 2.09e-5 s per particle-step) in its residual state (docs/results/engine.md),
+  // so the paper preset keeps plain sweeps.
+  int anderson_memory = 2;
+  double alert_fraction = 0.2;         // alert distance / r_min
+  double overlap_correction = 0.05;    // fraction of an overlap removed per step (StepOptions)
+  double wall_mass_ratio = 1.0;        // wall mass / (mean particle mass * sqrt(N))
+  // Compaction: stop when, at a check, E_kin < kinetic_ratio * sigma0 * V, the solid
+  // fraction changed by less than fraction_change (relative) since the last check, and
+  // the contact forces on the pushed walls balance sigma0 * length within force_balance.
+  double compaction_inertia_number = 1e-2;  // approach speed of the walls, as I = epsdot sqrt(m / sigma0)
+  double compaction_kinetic_ratio = 1e-4;
+  double compaction_fraction_change = 1e-4;
+  double compaction_force_balance = 0.02;
+  int compaction_check_every = 200;    // steps
+  int compaction_max_steps = 30000;
+  // Output.
+  int series_every = 25;               // steps between time-series samples
+  double snapshot_every = 0.01;        // eps_q between snapshots
+  int checkpoint_every = 2000;         // steps between checkpoints
+  // 1: an XDMF description beside each snapshot (snapshots/NAME.xdmf and its arrays in
+  // snapshots/xdmf/NAME.h5, experiments/granular/xdmf.hpp) for ParaView; 0: none.
+  int xdmf = 1;
+
+  // Preset defaults, then the config's values (which are all read, recorded and
+  // checked: an unknown key is an error). Throws cli::UsageError.
+  static BiaxialParameters from_config(Config& config);
+  // Empty when valid, else one line naming the parameter.
+  std::string validate() const;
+};
+
+struct Bodies;
+struct StepOptions;
+// The scene of the test: deposited particles (RCR of the given eta, random
+// orientations) and four walls (left, bottom, right, top, in that order) whose inner
+// faces are x = 0, x = width, y = 0, y = height of the pile.
+Bodies build_biaxial_scene(const BiaxialParameters& parameters);
+// Step options of the compaction stage: no gravity, no friction, the solver settings.
+StepOptions biaxial_step_options(const BiaxialParameters& parameters);
+
+// How the driver moves the walls during the shear (shared with nscd bench-step --from).
+// The right wall is pushed by sigma0 times the current height; the top wall moves down at
+// top_velocity, ramped over parameters.shear_ramp_steps from start_step.
+class Simulation;
+struct ShearDrive {
+  int right = -1, top = -1;      // body indices of the pushed right and the moving top wall
+  double top_velocity = 0.0;     // m/s, downward
+  long long start_step = 0;      // step index at the end of the compaction
+};
+// From a biaxial snapshot's metadata (snapshots/compacted.h5, checkpoints in the shear).
+// Throws cli::UsageError naming `path` when it is not one.
+ShearDrive shear_drive(const Simulation& simulation, const std::map<std::string, std::string>& metadata,
+                       const std::string& path);
+// Sets the walls' force and velocity for the next step.
+void drive_shear_walls(const BiaxialParameters& parameters, const ShearDrive& drive, Simulation& simulation);
+
+struct BiaxialProgress {
+  std::string stage;       // "compaction" or "biaxial"
+  long long step = 0;
+  double eps_q = 0, q_over_p = 0, solid_fraction = 0, inertia_number = 0;
+  double steps_per_second = 0, eta_seconds = 0;  // estimate for the whole stage (biaxial)
+};
+
+struct BiaxialResult {
+  long long steps = 0;
+  double seconds = 0;
+  bool compaction_converged = false;
+};
+
+// What a run does besides the test itself, without changing its results.
+struct BiaxialExtras {
+  // Global step indices (counted from the first compaction step) whose local problem is
+  // written as an FCLIB file DIR/dumps/step_N.hdf5 (Simulation::dump_step).
+  std::vector<long long> dump_steps;
+};
+
+// Runs (or, with resume, continues) the test in `folder`. Bad parameters or an
+// unusable folder throw cli::UsageError; `progress` is called every few seconds.
+BiaxialResult run_biaxial(const BiaxialParameters& parameters, const std::string& folder, bool resume,
+                          const std::function<void(const BiaxialProgress&)>& progress,
+                          const BiaxialExtras& extras = {});
+
+// `nscd biaxial --preset P --eta E [--seed S] [--solver NAME --tol T] [--config F] [--set k=v] --out DIR [--resume]`
+int biaxial_command(int argc, char** argv);
+
+}  // namespace nscd
