@@ -11,7 +11,6 @@
 #include <random>
 
 using namespace nscd;
-using nscd::test::random_dense_problem;
 using nscd::test::solve_with;
 using nscd::test::vec;
 
