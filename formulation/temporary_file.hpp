@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <string>
 
 namespace nscd {
@@ -56,5 +57,27 @@ class TemporaryFile {
   std::string target_;
   std::string name_;
 };
+
+// Writes text to path atomically (PATH.tmp.PID in the same folder, then a rename onto
+// PATH). Throws Error("PATH: what went wrong") when it cannot be written; nothing is
+// left behind then. The CLI's and the granular drivers' text outputs.
+template <class Error>
+void write_text_atomically(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw Error(path + ": cannot write (" + std::strerror(errno) + ")");
+    out << text;
+    out.flush();
+    if (!out) {
+      std::remove(tmp.c_str());
+      throw Error(path + ": write failed");
+    }
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw Error(path + ": cannot rename into place (" + std::strerror(errno) + ")");
+  }
+}
 
 }  // namespace nscd

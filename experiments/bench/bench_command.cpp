@@ -27,6 +27,9 @@ namespace nscd {
 
 namespace {
 
+// The tolerances of a bench run without --tol.
+constexpr const char* kBenchTolerances = "1e-4,1e-6,1e-8";
+
 // The help quotes the values the command uses: bench_solver_options().
 const std::vector<cli::OptionSpec>& bench_options() {
   static const std::vector<cli::OptionSpec> specs = [] {
@@ -35,7 +38,7 @@ const std::vector<cli::OptionSpec>& bench_options() {
     time_limit << d.time_limit;
     return std::vector<cli::OptionSpec>{
         {"solvers", true, "comma-separated backends (default: all registered)", "A,B,..."},
-        {"tol", true, "comma-separated tolerances (default 1e-4,1e-6,1e-8)", "T1,T2,..."},
+        {"tol", true, std::string("comma-separated tolerances (default ") + kBenchTolerances + ")", "T1,T2,..."},
         {"time-limit", true, "wall-time limit per run in seconds (default " + time_limit.str() + ")", "S"},
         {"max-iter", true, "iteration limit per run (default " + std::to_string(d.max_iterations) + ")", "N"},
         {"check-every", true,
@@ -134,6 +137,71 @@ std::string sanitize(double tol) {
   return s;
 }
 
+// --solvers (default: every registered backend), each checked.
+std::vector<std::string> bench_solvers(const cli::Arguments& args) {
+  std::vector<std::string> solvers;
+  if (args.has("solvers")) {
+    solvers = args.list("solvers", "");
+  } else {
+    for (const auto& e : solver_registry()) solvers.push_back(e.name);
+  }
+  for (const auto& s : solvers)
+    if (!find_solver(s)) throw cli::UsageError("option --solvers: unknown backend '" + s + "' (known: " + solver_names() + ")");
+  return solvers;
+}
+
+// --tol, loosest first.
+std::vector<double> bench_tolerances(const cli::Arguments& args) {
+  std::vector<double> tolerances;
+  for (const auto& t : args.list("tol", kBenchTolerances)) {
+    const double v = cli::parse_real("tol", t);
+    if (!(v > 0.0)) throw cli::UsageError("option --tol: tolerances must be > 0 (got " + t + ")");
+    tolerances.push_back(v);
+  }
+  std::sort(tolerances.begin(), tolerances.end(), std::greater<double>());
+  return tolerances;
+}
+
+// One (problem, solver, tolerance): the best wall time of `repeat` runs, and its report
+// in `best`.
+BenchRow run_bench_case(const std::string& name, const FclibFile& file, const std::string& solver_name, double tol,
+                        const SolverOptions& defaults, int repeat, SolverReport& best) {
+  const SolverEntry* entry = find_solver(solver_name);
+  BenchRow row;
+  row.problem = name;
+  row.formulation = file.kind == FclibKind::global ? "global" : "local";
+  row.d = file.dimension();
+  row.contacts = file.contacts();
+  row.solver = solver_name;
+  row.tolerance = tol;
+  if (std::string why = unsupported_reason(*entry, row.d, row.contacts); !why.empty()) {
+    row.status = "unsupported";
+    row.message = why;
+    return row;
+  }
+  SolverOptions options = defaults;
+  options.tolerance = tol;
+  double best_seconds = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < repeat; ++k) {
+    auto solver = entry->make();
+    Solution solution;
+    SolverReport report = file.kind == FclibKind::global ? solver->solve_global(file.global, options, solution)
+                                                         : solver->solve(file.local, options, solution);
+    if (report.seconds < best_seconds) {
+      best_seconds = report.seconds;
+      best = std::move(report);
+    }
+  }
+  row.status = to_string(best.status);
+  row.message = best.message;
+  row.iterations = best.iterations;
+  row.error = best.error;
+  row.max_contact_error = best.max_contact_error;
+  row.seconds = best.seconds;
+  row.converged = best.converged();
+  return row;
+}
+
 }  // namespace
 
 int bench_command(int argc, char** argv) {
@@ -149,21 +217,8 @@ int bench_command(int argc, char** argv) {
   }
   if (args.positional().empty()) throw cli::UsageError("bench needs at least one problem file");
   if (!args.has("out")) throw cli::UsageError("option --out is required");
-  std::vector<std::string> solvers;
-  if (args.has("solvers")) {
-    solvers = args.list("solvers", "");
-  } else {
-    for (const auto& e : solver_registry()) solvers.push_back(e.name);
-  }
-  for (const auto& s : solvers)
-    if (!find_solver(s)) throw cli::UsageError("option --solvers: unknown backend '" + s + "' (known: " + solver_names() + ")");
-  std::vector<double> tolerances;
-  for (const auto& t : args.list("tol", "1e-4,1e-6,1e-8")) {
-    const double v = cli::parse_real("tol", t);
-    if (!(v > 0.0)) throw cli::UsageError("option --tol: tolerances must be > 0 (got " + t + ")");
-    tolerances.push_back(v);
-  }
-  std::sort(tolerances.begin(), tolerances.end(), std::greater<double>());
+  const std::vector<std::string> solvers = bench_solvers(args);
+  const std::vector<double> tolerances = bench_tolerances(args);
   SolverOptions defaults = bench_solver_options();
   defaults.time_limit = args.positive("time-limit", defaults.time_limit);
   defaults.max_iterations = args.integer("max-iter", defaults.max_iterations, 1);
@@ -187,51 +242,18 @@ int bench_command(int argc, char** argv) {
   int done = 0;
   for (const auto& [name, file] : problems) {
     problem_names.push_back(name);
-    for (const auto& solver_name : solvers) {
-      const SolverEntry* entry = find_solver(solver_name);
+    for (const auto& solver_name : solvers)
       for (double tol : tolerances) {
-        BenchRow row;
-        row.problem = name;
-        row.formulation = file.kind == FclibKind::global ? "global" : "local";
-        row.d = file.dimension();
-        row.contacts = file.contacts();
-        row.solver = solver_name;
-        row.tolerance = tol;
         ++done;
-        if (std::string why = unsupported_reason(*entry, row.d, row.contacts); !why.empty()) {
-          row.status = "unsupported";
-          row.message = why;
-          rows.push_back(row);
-          continue;
-        }
-        SolverOptions options = defaults;
-        options.tolerance = tol;
         SolverReport best;
-        double best_seconds = std::numeric_limits<double>::infinity();
-        for (int k = 0; k < repeat; ++k) {
-          auto solver = entry->make();
-          Solution solution;
-          SolverReport report = file.kind == FclibKind::global ? solver->solve_global(file.global, options, solution)
-                                                               : solver->solve(file.local, options, solution);
-          if (report.seconds < best_seconds) {
-            best_seconds = report.seconds;
-            best = std::move(report);
-          }
-        }
-        row.status = to_string(best.status);
-        row.message = best.message;
-        row.iterations = best.iterations;
-        row.error = best.error;
-        row.max_contact_error = best.max_contact_error;
-        row.seconds = best.seconds;
-        row.converged = best.converged();
+        const BenchRow row = run_bench_case(name, file, solver_name, tol, defaults, repeat, best);
         rows.push_back(row);
+        if (row.status == "unsupported") continue;
         cli::write_text_atomically((out / "history" / (name + "__" + solver_name + "__" + sanitize(tol) + ".csv")).string(),
                                    cli::history_csv(best));
         std::fprintf(stderr, "[%d/%d] %s %s tol %g: %s, %d iterations, err %.2e, %.3g s\n", done, total, name.c_str(),
                      solver_name.c_str(), tol, row.status.c_str(), row.iterations, row.error, row.seconds);
       }
-    }
   }
   cli::write_text_atomically((out / "results.csv").string(), results_csv(rows));
   cli::write_text_atomically((out / "summary.md").string(), summary_markdown(rows, tolerances, problem_names));

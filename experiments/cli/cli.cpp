@@ -1,4 +1,5 @@
 #include "experiments/cli/cli.hpp"
+#include "formulation/temporary_file.hpp"
 
 #include <algorithm>
 #include <cerrno>
@@ -131,21 +132,7 @@ void check_output_folder(const std::string& path, const std::string& option) {
 }
 
 void write_text_atomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw UsageError(path + ": cannot write (" + std::strerror(errno) + ")");
-    out << text;
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw UsageError(path + ": write failed");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw UsageError(path + ": cannot rename into place (" + std::strerror(errno) + ")");
-  }
+  nscd::write_text_atomically<UsageError>(path, text);
 }
 
 std::string history_csv(const SolverReport& report) {

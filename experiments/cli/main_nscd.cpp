@@ -1,17 +1,19 @@
-// nscd: the command-line entry point. Each subcommand lives in experiments/.
+// nscd: the command-line entry point. Each subcommand lives in experiments/cli/ (the
+// benchmarks' in experiments/bench/).
 // Exit codes: 0 success, 2 bad input (one line on stderr), 3 a solver that did not
 // converge, 1 an unexpected internal error.
 
 #include "contact/snapshot.hpp"
 #include "experiments/bench/bench_command.hpp"
 #include "experiments/bench/bench_step_command.hpp"
-#include "experiments/granular/biaxial.hpp"
+#include "experiments/cli/biaxial_command.hpp"
 #include "experiments/cli/cli.hpp"
 #include "experiments/cli/drop_command.hpp"
 #include "experiments/cli/perturb_command.hpp"
 #include "experiments/cli/solve_command.hpp"
 #include "experiments/cli/stress_command.hpp"
 #include "experiments/cli/sweep_command.hpp"
+#include "experiments/granular/input_error.hpp"
 #include "formulation/fclib.hpp"
 #include "solvers/solver.hpp"
 
@@ -71,6 +73,9 @@ int main(int argc, char** argv) {
     std::cerr << "nscd: unknown command '" << command << "' (see nscd --help)\n";
     return 2;
   } catch (const nscd::cli::UsageError& e) {
+    std::cerr << "nscd " << command << ": " << e.what() << '\n';
+    return 2;
+  } catch (const nscd::InputError& e) {  // bad input to the granular science (parameters, run folders)
     std::cerr << "nscd " << command << ": " << e.what() << '\n';
     return 2;
   } catch (const nscd::FclibError& e) {

@@ -25,6 +25,7 @@
 #include "experiments/cli/sweep_command.hpp"
 
 #include "experiments/cli/cli.hpp"
+#include "experiments/granular/biaxial.hpp"
 
 #include <chrono>
 #include <cmath>
@@ -59,11 +60,12 @@ constexpr const char* kExitWithParent = "NSCD_EXIT_WITH_PARENT";
 
 const std::vector<cli::OptionSpec>& sweep_options() {
   static const std::vector<cli::OptionSpec> specs = {
-      {"preset", true, "quick | small | paper (see nscd biaxial --help; default quick)", "P"},
+      {"preset", true, "one of " + biaxial_preset_names() + " (nscd biaxial --help lists their values; default " +
+                           biaxial_presets().front().name + ")", "P"},
       {"eta", true, "values of eta: a list 0,0.2,0.4 or a range FIRST:LAST:STEP (default 0:0.7:0.1)", "SPEC"},
       {"seeds", true, "seeds per eta: 1..N (default 1)", "N"},
       {"jobs", true, "runs at a time (default: the number of cores; under MPI: per rank, default 1)", "N"},
-      {"solver", true, "contact solver backend (default nsgs)", "NAME"},
+      {"solver", true, "contact solver backend (default the preset's, " + biaxial_presets().front().parameters.solver + ")", "NAME"},
       {"tol", true, "solver tolerance per step", "T"},
       {"set", true, "parameter overrides passed to every run: key=value[,key=value...]", "K=V,..."},
       {"out", true, "the sweep's folder (created)", "DIR"},
@@ -481,9 +483,9 @@ int sweep_command(int argc, char** argv) {
     const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     const int local_jobs = args.integer("jobs", cores, 1);
     const int rank_jobs = args.integer("jobs", 1, 1);
-    settings.preset = args.text("preset", "quick");
-    if (settings.preset != "quick" && settings.preset != "small" && settings.preset != "paper")
-      throw cli::UsageError("option --preset: '" + settings.preset + "' is not one of quick, small, paper");
+    settings.preset = args.text("preset", biaxial_presets().front().name);
+    if (!find_biaxial_preset(settings.preset))
+      throw cli::UsageError("option --preset: '" + settings.preset + "' is not one of " + biaxial_preset_names());
     settings.solver = args.text("solver", "");
     settings.tol = args.text("tol", "");
     settings.overrides = args.text("set", "");

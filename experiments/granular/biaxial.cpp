@@ -6,10 +6,11 @@
 #include "contact/stepper.hpp"
 #include "experiments/granular/analysis.hpp"
 #include "experiments/granular/biaxial_summary.hpp"
-#include "experiments/cli/cli.hpp"
 #include "experiments/granular/deposition.hpp"
+#include "experiments/granular/input_error.hpp"
 #include "experiments/granular/quasi_static.hpp"
 #include "experiments/granular/xdmf.hpp"
+#include "formulation/temporary_file.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -28,22 +29,48 @@ namespace fs = std::filesystem;
 
 // ------------------------------------------------------------------ parameters
 
+const std::vector<BiaxialPreset>& biaxial_presets() {
+  static const std::vector<BiaxialPreset> presets = [] {
+    BiaxialParameters quick;  // the in-class defaults
+    BiaxialParameters small = quick;
+    small.preset = "small";
+    small.particles = 2000;
+    small.eps_q_max = 0.4;
+    BiaxialParameters paper = small;
+    paper.preset = "paper";
+    paper.particles = 13000;
+    paper.anderson_memory = 0;  // plain sweeps are faster at this size (BiaxialParameters)
+    return std::vector<BiaxialPreset>{{quick.preset, "a few minutes on one core", quick},
+                                      {small.preset, "five times the particles, to the paper's strain", small},
+                                      {paper.preset, "the paper's sample size (hours)", paper}};
+  }();
+  return presets;
+}
+
+std::string biaxial_preset_names() {
+  std::string names;
+  for (const BiaxialPreset& preset : biaxial_presets()) names += (names.empty() ? "" : ", ") + preset.name;
+  return names;
+}
+
+const BiaxialPreset* find_biaxial_preset(const std::string& name) {
+  for (const BiaxialPreset& preset : biaxial_presets())
+    if (preset.name == name) return &preset;
+  return nullptr;
+}
+
+Config biaxial_preset_config(const std::string& name) {
+  Config c;
+  c.set("preset", name);
+  BiaxialParameters::from_config(c);
+  return c;
+}
+
 BiaxialParameters BiaxialParameters::from_config(Config& c) {
-  BiaxialParameters p;
-  p.preset = c.text("preset", "quick");
-  if (p.preset == "quick") {
-    p.particles = 400;
-    p.eps_q_max = 0.15;
-  } else if (p.preset == "small") {
-    p.particles = 2000;
-    p.eps_q_max = 0.4;
-  } else if (p.preset == "paper") {
-    p.particles = 13000;
-    p.eps_q_max = 0.4;
-    p.anderson_memory = 0;  // plain sweeps are faster at this size (BiaxialParameters)
-  } else {
-    throw cli::UsageError("preset: '" + p.preset + "' is not one of quick, small, paper");
-  }
+  const std::string name = c.text("preset", biaxial_presets().front().name);
+  const BiaxialPreset* preset = find_biaxial_preset(name);
+  if (!preset) throw InputError("preset: '" + name + "' is not one of " + biaxial_preset_names());
+  BiaxialParameters p = preset->parameters;
   p.particles = c.integer("particles", p.particles);
   p.eta = c.real("eta", p.eta);
   p.seed = static_cast<std::uint64_t>(c.integer("seed", static_cast<int>(p.seed)));
@@ -76,8 +103,8 @@ BiaxialParameters BiaxialParameters::from_config(Config& c) {
   p.snapshot_every = c.real("snapshot_every", p.snapshot_every);
   p.checkpoint_every = c.integer("checkpoint_every", p.checkpoint_every);
   p.xdmf = c.integer("xdmf", p.xdmf);
-  if (auto unused = c.unused_keys(); !unused.empty()) throw cli::UsageError("unknown parameter '" + unused[0] + "'");
-  if (std::string why = p.validate(); !why.empty()) throw cli::UsageError(why);
+  if (auto unused = c.unused_keys(); !unused.empty()) throw InputError("unknown parameter '" + unused[0] + "'");
+  if (std::string why = p.validate(); !why.empty()) throw InputError(why);
   return p;
 }
 
@@ -129,7 +156,7 @@ std::string exact(double v) {
 
 double metadata_real(const Metadata& m, const std::string& key, const std::string& path) {
   auto it = m.find(key);
-  if (it == m.end()) throw cli::UsageError(path + ": checkpoint metadata lacks '" + key + "'");
+  if (it == m.end()) throw InputError(path + ": checkpoint metadata lacks '" + key + "'");
   return std::strtod(it->second.c_str(), nullptr);
 }
 
@@ -143,7 +170,7 @@ Walls find_walls(const Bodies& b) {
   std::vector<int> walls;
   for (int k = 0; k < b.size(); ++k)
     if (b.shape[k] == ShapeKind::wall) walls.push_back(k);
-  if (walls.size() != 4) throw cli::UsageError("the scene must have exactly 4 walls");
+  if (walls.size() != 4) throw InputError("the scene must have exactly 4 walls");
   w.left = walls[0];
   w.bottom = walls[1];
   w.right = walls[2];
@@ -226,9 +253,26 @@ StepOptions biaxial_step_options(const BiaxialParameters& p) {
 
 namespace {
 
+// The stage's name in a checkpoint's metadata ("stage"): the only place where the
+// stages are strings, so that the run folders of every version resume.
+const char* stage_name(BiaxialStage stage) {
+  switch (stage) {
+    case BiaxialStage::compaction: return "compaction";
+    case BiaxialStage::shear: return "biaxial";
+    case BiaxialStage::done: return "done";
+  }
+  return "done";
+}
+
+BiaxialStage stage_from_name(const std::string& name, const std::string& path) {
+  for (BiaxialStage stage : {BiaxialStage::compaction, BiaxialStage::shear, BiaxialStage::done})
+    if (name == stage_name(stage)) return stage;
+  throw InputError(path + ": not a biaxial checkpoint (stage '" + name + "')");
+}
+
 // Driver state kept in the checkpoint's metadata (exact decimal forms).
 struct DriverState {
-  std::string stage = "compaction";  // compaction | biaxial | done
+  BiaxialStage stage = BiaxialStage::compaction;
   double h0 = 0, l0 = 0;             // box at the end of compaction
   double top_velocity = 0;           // v_y (m/s), downward
   double last_fraction = 0;          // solid fraction at the last compaction check
@@ -239,7 +283,7 @@ struct DriverState {
 };
 
 Metadata to_metadata(const DriverState& s) {
-  return {{"stage", s.stage},
+  return {{"stage", stage_name(s.stage)},
           {"h0", exact(s.h0)},
           {"l0", exact(s.l0)},
           {"top_velocity", exact(s.top_velocity)},
@@ -253,8 +297,8 @@ Metadata to_metadata(const DriverState& s) {
 DriverState from_metadata(const Metadata& m, const std::string& path) {
   DriverState s;
   auto it = m.find("stage");
-  if (it == m.end()) throw cli::UsageError(path + ": not a biaxial checkpoint (no stage)");
-  s.stage = it->second;
+  if (it == m.end()) throw InputError(path + ": not a biaxial checkpoint (no stage)");
+  s.stage = stage_from_name(it->second, path);
   s.h0 = metadata_real(m, "h0", path);
   s.l0 = metadata_real(m, "l0", path);
   s.top_velocity = metadata_real(m, "top_velocity", path);
@@ -323,8 +367,8 @@ class Series {
 
 ShearDrive shear_drive(const Simulation& simulation, const Metadata& metadata, const std::string& path) {
   const DriverState state = from_metadata(metadata, path);
-  if (state.stage != "biaxial" && state.stage != "done")
-    throw cli::UsageError(path + ": the packing is not compacted yet (stage " + state.stage + ")");
+  if (state.stage != BiaxialStage::shear && state.stage != BiaxialStage::done)
+    throw InputError(path + ": the packing is not compacted yet (stage " + stage_name(state.stage) + ")");
   const Walls walls = find_walls(simulation.bodies());
   return {walls.right, walls.top, state.top_velocity, state.shear_start_step};
 }
@@ -342,364 +386,301 @@ void drive_shear_walls(const BiaxialParameters& p, const ShearDrive& drive, Simu
   bodies.vy[drive.top] = -drive.top_velocity * ramp;
 }
 
-BiaxialResult run_biaxial(const BiaxialParameters& p, const std::string& folder, bool resume,
-                          const std::function<void(const BiaxialProgress&)>& progress,
-                          const BiaxialExtras& extras) {
-  using Clock = std::chrono::steady_clock;
-  const auto wall_start = Clock::now();
-  const fs::path dir(folder);
-  const fs::path checkpoint = dir / "checkpoint.h5";
-  fs::create_directories(dir / "snapshots");
-
-  DriverState state;
-  Series series;
-  std::unique_ptr<Simulation> sim;
-  // The step's local problem as FCLIB, for the steps asked for (BiaxialExtras).
-  auto dump_if_asked = [&] {
-    const long long n = sim->step_index();
-    if (std::find(extras.dump_steps.begin(), extras.dump_steps.end(), n) == extras.dump_steps.end()) return;
-    fs::create_directories(dir / "dumps");
-    sim->dump_step((dir / "dumps" / ("step_" + std::to_string(n) + ".hdf5")).string());
-  };
-  if (resume) {
-    std::optional<Snapshot> read;
-    cli::guard_hdf5_read(checkpoint.string(), [&] { read.emplace(read_snapshot(checkpoint.string())); });
-    Snapshot& snap = *read;
-    state = from_metadata(snap.metadata, checkpoint.string());
-    sim = std::make_unique<Simulation>(std::move(snap.simulation));
-    series.read((dir / "series.csv").string());
-    series.truncate_after(sim->step_index());
-  } else {
-    sim = std::make_unique<Simulation>(build_biaxial_scene(p), biaxial_step_options(p));
-  }
-  const Walls walls = find_walls(sim->bodies());
-  const double area_particles = particle_area(sim->bodies());
-  const double m_mean = mean_particle_mass(sim->bodies());
-  AnalysisOptions analysis_options;
-  analysis_options.friction = p.mu_particles;
-
-  auto write_checkpoint = [&]() {
-    cli::write_text_atomically((dir / "series.csv").string(), series.csv());
-    write_snapshot(checkpoint.string(), *sim, to_metadata(state));
-  };
-  // A snapshot of snapshots/, with its XDMF description beside it (experiments/granular/xdmf.hpp).
-  auto write_snapshot_files = [&](const std::string& path) {
-    write_snapshot(path, *sim, to_metadata(state));
-    if (p.xdmf) write_xdmf(path, *sim);
-  };
-  auto box = [&]() { return box_inner_faces(sim->bodies()); };
-  // Pushed walls: the force sigma0 times the current length of the face they load.
-  // Compaction: the right and top walls pushed by sigma0 times the length of the face they load.
-  auto push_walls = [&] {
-    const BoxGeometry b = box();
-    Bodies& bodies = sim->bodies();
-    if (bodies.control[walls.right][0] == DofControl::free) bodies.dof_value[walls.right][0] = -p.sigma0 * b.height();
-    if (bodies.control[walls.top][1] == DofControl::free) bodies.dof_value[walls.top][1] = -p.sigma0 * b.width();
-  };
-  auto report_progress = [&](BiaxialProgress pr) {
-    if (progress) progress(pr);
-  };
-  auto last_report = Clock::now();
-  const long long start_step = sim->step_index();
-
-  // ---------------------------------------------------------------- compaction
-  if (state.stage == "compaction") {
-    // Approach: the right and top walls move inwards at a constant speed (inertia number
-    // compaction_inertia_number) until the particles push back on each with sigma0 times
-    // its length; from then on the wall is pushed by that force. A stress applied to the
-    // loose deposit at once would slam the walls into it (the RCR inscribed in the
-    // deposited disks leave it very loose at large eta).
-    if (state.compaction_steps == 0) {
-      Bodies& bodies = sim->bodies();
-      const BoxGeometry b = box();
-      const double rate = p.compaction_inertia_number / std::sqrt(m_mean / p.sigma0);
-      bodies.control[walls.right][0] = DofControl::velocity;
-      bodies.dof_value[walls.right][0] = -rate * b.width();
-      bodies.control[walls.top][1] = DofControl::velocity;
-      bodies.dof_value[walls.top][1] = -rate * b.height();
-    }
-    BodyForces forces;
-    while (true) {
-      push_walls();
-      sim->step();
-      dump_if_asked();
-      ++state.compaction_steps;
-      {
-        Bodies& bodies = sim->bodies();
-        const BoxGeometry b = box();
-        sim->contact_forces(forces);
-        if (bodies.control[walls.right][0] == DofControl::velocity && forces.fx[walls.right] >= p.sigma0 * b.height())
-          bodies.control[walls.right][0] = DofControl::free;
-        if (bodies.control[walls.top][1] == DofControl::velocity && forces.fy[walls.top] >= p.sigma0 * b.width())
-          bodies.control[walls.top][1] = DofControl::free;
-      }
-      if (state.compaction_steps % p.compaction_check_every == 0 || state.compaction_steps >= p.compaction_max_steps) {
-        const BoxGeometry b = box();
-        const double nu = area_particles / b.area();
-        sim->contact_forces(forces);
-        const double top_force = forces.fy[walls.top], right_force = forces.fx[walls.right];
-        // Particles push the top wall up and the right wall to the right.
-        const double top_balance = std::abs(top_force - p.sigma0 * b.width()) / (p.sigma0 * b.width());
-        const double right_balance = std::abs(right_force - p.sigma0 * b.height()) / (p.sigma0 * b.height());
-        const double ek = kinetic_energy(sim->bodies());
-        const double fraction_change = std::abs(nu - state.last_fraction) / nu;
-        const bool steady = state.last_fraction > 0.0 && fraction_change <= p.compaction_fraction_change;
-        state.last_fraction = nu;
-        const bool pushed = sim->bodies().control[walls.right][0] == DofControl::free &&
-                            sim->bodies().control[walls.top][1] == DofControl::free;
-        const bool done = pushed && ek < p.compaction_kinetic_ratio * p.sigma0 * b.area() && steady &&
-                          top_balance < p.compaction_force_balance && right_balance < p.compaction_force_balance;
-        if (std::getenv("NSCD_DEBUG_COMPACTION"))
-          std::fprintf(stderr, "\n[compaction check] step %lld pushed %d ek/(s0 V) %.2e dnu %.2e top %.2e right %.2e\n",
-                       sim->step_index(), pushed, ek / (p.sigma0 * b.area()), fraction_change,
-                       top_balance, right_balance);
-        BiaxialProgress pr;
-        pr.stage = "compaction";
-        pr.step = sim->step_index();
-        pr.solid_fraction = nu;
-        report_progress(pr);
-        if (done || state.compaction_steps >= p.compaction_max_steps) {
-          state.compaction_converged = done;
-          break;
-        }
-      }
-      if (sim->step_index() % p.checkpoint_every == 0) write_checkpoint();
-    }
-    // Start of the biaxial test: the reference box, v_y from the target inertia number.
-    const BoxGeometry b = box();
-    state.h0 = b.height();
-    state.l0 = b.width();
-    const double strain_rate = p.inertia_number / std::sqrt(m_mean / p.sigma0);  // I = epsdot sqrt(m / p)
-    state.top_velocity = strain_rate * state.h0;
-    state.stage = "biaxial";
-    state.next_snapshot = 0;
-    state.shear_start_step = sim->step_index();
-    StepOptions o = sim->options();
-    o.friction.set(0, 0, p.mu_particles);
-    o.friction.set(0, 1, p.mu_walls);
-    sim->set_options(o);
-    sim->bodies().control[walls.top][1] = DofControl::velocity;
-    drive_shear_walls(p, {walls.right, walls.top, state.top_velocity, state.shear_start_step}, *sim);
-    write_snapshot_files((dir / "snapshots" / "compacted.h5").string());
-    write_checkpoint();
-  }
-
-  // ----------------------------------------------------------------- biaxial
-  if (state.stage == "biaxial") {
-    const BoxGeometry box0{0.0, state.l0, 0.0, state.h0};
-    const auto biaxial_start = Clock::now();
-    const long long biaxial_first_step = sim->step_index();
-    double eps_q = strains(box(), box0).eps_q;
-    const ShearDrive drive{walls.right, walls.top, state.top_velocity, state.shear_start_step};
-    // Unconverged steps of the shear and since the last series row, from the step history
-    // (entry k is step k + 1), so that a resumed run counts what the straight one does.
-    UnconvergedSteps unconverged_total, unconverged_interval;
-    {
-      const StepHistory& history = sim->history();
-      const long long last_row = std::max(series.last_step(state.shear_start_step), state.shear_start_step);
-      for (long long k = state.shear_start_step; k < history.size(); ++k) {
-        unconverged_total.add(history.status[k], history.error[k]);
-        if (k >= last_row) unconverged_interval.add(history.status[k], history.error[k]);
-      }
-    }
-    while (eps_q < p.eps_q_max) {
-      drive_shear_walls(p, drive, *sim);
-      const StepReport r = sim->step();
-      unconverged_total.add(r.solver.status, r.solver.error);
-      unconverged_interval.add(r.solver.status, r.solver.error);
-      dump_if_asked();
-      const BoxGeometry b = box();
-      const Strains e = strains(b, box0);
-      eps_q = e.eps_q;
-      const bool sample = sim->step_index() % p.series_every == 0 || eps_q >= p.eps_q_max;
-      if (sample) {
-        const PackingAnalysis a = analyze_packing(sim->bodies(), sim->contacts(), p.time_step, b, analysis_options);
-        double penetration = 0.0;
-        for (double g : sim->contacts().gap) penetration = std::max(penetration, -g);
-        const double strain_rate = state.top_velocity / b.height();
-        const double inertia = a.stress.p > 0.0 ? strain_rate * std::sqrt(m_mean / a.stress.p) : 0.0;
-        std::ostringstream row;
-        row.precision(10);
-        row << sim->step_index() << ',' << sim->time() << ',' << e.eps_1 << ',' << e.eps_2 << ',' << e.eps_q << ','
-            << e.eps_p << ',' << a.q_over_p << ',' << a.stress.p << ',' << a.stress.q << ',' << a.solid_fraction << ','
-            << a.connectivity.z << ',' << a.connectivity.floating_fraction << ',' << inertia << ','
-            << a.grouped_contacts << ',' << a.sliding_fraction << ',' << a.types[0].k << ',' << a.types[1].k << ','
-            << a.types[2].k << ',' << r.solver.iterations << ',' << r.solver.error << ',' << penetration / p.r_min;
-        const QuasiStaticSample check = quasi_static_sample(sim->bodies(), sim->contacts(), p.time_step, a.stress, p.sigma0);
-        for (double ratio : check.wall_ratio) row << ',' << ratio;
-        row << ',' << check.sigma_xx_over_sigma0 << ',' << check.sigma_xx_over_wall << ',' << check.sigma_yy_over_wall
-            << ',' << check.kinetic_over_pV << ',' << unconverged_interval.count << ',' << unconverged_total.count << ','
-            << unconverged_interval.worst_error;
-        unconverged_interval = {};
-        series.add(row.str(), sim->step_index());
-        const auto now = Clock::now();
-        if (std::chrono::duration<double>(now - last_report).count() > 2.0 || eps_q >= p.eps_q_max) {
-          last_report = now;
-          BiaxialProgress pr;
-          pr.stage = "biaxial";
-          pr.step = sim->step_index();
-          pr.eps_q = eps_q;
-          pr.q_over_p = a.q_over_p;
-          pr.solid_fraction = a.solid_fraction;
-          pr.inertia_number = inertia;
-          const double elapsed = std::chrono::duration<double>(now - biaxial_start).count();
-          const double steps = double(sim->step_index() - biaxial_first_step);
-          pr.steps_per_second = elapsed > 0 ? steps / elapsed : 0.0;
-          pr.eta_seconds = eps_q > 0 && elapsed > 0 ? elapsed * (p.eps_q_max - eps_q) / std::max(eps_q - 0.0, 1e-12) : 0.0;
-          report_progress(pr);
-        }
-      }
-      while (eps_q >= (state.next_snapshot + 1) * p.snapshot_every - 1e-12 || eps_q >= p.eps_q_max) {
-        char name[64];
-        std::snprintf(name, sizeof name, "eps_q_%.4f.h5", std::min(eps_q, (state.next_snapshot + 1) * p.snapshot_every));
-        ++state.next_snapshot;
-        write_snapshot_files((dir / "snapshots" / name).string());
-        if (eps_q >= p.eps_q_max) break;
-      }
-      if (sim->step_index() % p.checkpoint_every == 0) write_checkpoint();
-    }
-    state.stage = "done";
-    write_checkpoint();
-  }
-  BiaxialResult result;
-  result.steps = sim->step_index() - start_step;
-  result.seconds = std::chrono::duration<double>(Clock::now() - wall_start).count();
-  result.compaction_converged = state.compaction_converged;
-  return result;
-}
-
-// ------------------------------------------------------------------------ CLI
-
 namespace {
 
-const std::vector<cli::OptionSpec>& biaxial_options() {
-  static const std::vector<cli::OptionSpec> specs = {
-      {"preset", true, "quick (400 particles, eps_q 0.15) | small (2000, 0.4) | paper (13000, 0.4; plain nsgs sweeps, no Anderson mixing)", "P"},
-      {"eta", true, "elongation of the particles, in [0, 1) (default 0)", "E"},
-      {"seed", true, "seed of the deposition and orientations (default 1)", "S"},
-      {"solver", true, "contact solver backend (default nsgs)", "NAME"},
-      {"tol", true, "solver tolerance per step (default 1e-4)", "T"},
-      {"config", true, "a parameter file (key = value lines); see parameters.toml of any run", "FILE"},
-      {"set", true, "override parameters: key=value[,key=value...]", "K=V,..."},
-      {"out", true, "the run's folder (created)", "DIR"},
-      {"resume", false, "continue the run in --out from its checkpoint (parameters from DIR/parameters.toml)"},
-      {"quiet", false, "no progress line"},
-      {"summarize", false, "recompute DIR/summary.toml, the pdf CSVs and the plots of a finished run in --out"},
-      {"dump-step", true, "write these steps' local problems as FCLIB files DIR/dumps/step_N.hdf5 (global step numbers)", "N,..."},
-      {"no-plots", false, "skip the matplotlib plots (scripts/plot_biaxial.py)"},
-      {"help", false, "show this help"},
-  };
-  return specs;
+using Clock = std::chrono::steady_clock;
+
+// One run of the test in its folder: the state the stages share, and the stages
+// (compaction, then the shear), each a member function that ends by moving the state
+// to the next stage and writing a checkpoint.
+class BiaxialRun {
+ public:
+  BiaxialRun(const BiaxialParameters& p, const std::string& folder, bool resume,
+             const std::function<void(const BiaxialProgress&)>& progress, const BiaxialExtras& extras)
+      : p_(p), dir_(folder), checkpoint_(dir_ / "checkpoint.h5"), progress_(progress), extras_(extras) {
+    fs::create_directories(dir_ / "snapshots");
+    if (resume)
+      open_checkpoint();
+    else
+      sim_ = std::make_unique<Simulation>(build_biaxial_scene(p_), biaxial_step_options(p_));
+    walls_ = find_walls(sim_->bodies());
+    area_particles_ = particle_area(sim_->bodies());
+    m_mean_ = mean_particle_mass(sim_->bodies());
+    analysis_options_.friction = p_.mu_particles;
+    start_step_ = sim_->step_index();
+  }
+
+  // The remaining stages, in order, from the one the run is in.
+  BiaxialResult run() {
+    if (state_.stage == BiaxialStage::compaction) {
+      compact();
+      start_shear();
+    }
+    if (state_.stage == BiaxialStage::shear) shear();
+    BiaxialResult result;
+    result.steps = sim_->step_index() - start_step_;
+    result.seconds = std::chrono::duration<double>(Clock::now() - wall_start_).count();
+    result.compaction_converged = state_.compaction_converged;
+    return result;
+  }
+
+ private:
+  void open_checkpoint();
+  // Stage compaction: until the packing is at rest under sigma0 (or the step limit).
+  void compact();
+  void approach_walls();
+  void push_walls();
+  void release_loaded_walls(BodyForces& forces);
+  bool compaction_check(BodyForces& forces);
+  // Compaction -> shear: the reference box, v_y, the shear's friction, compacted.h5.
+  void start_shear();
+  // Stage shear: until eps_q_max, sampling the series and writing the snapshots.
+  void shear();
+  void sample_series(const StepReport& r, const BoxGeometry& b, const Strains& e, const Clock::time_point& shear_start,
+                     long long shear_first_step);
+  void write_due_snapshots(double eps_q);
+
+  BoxGeometry box() const { return box_inner_faces(sim_->bodies()); }
+  void report_progress(const BiaxialProgress& pr) const {
+    if (progress_) progress_(pr);
+  }
+  // The step's local problem as FCLIB, for the steps asked for (BiaxialExtras).
+  void dump_if_asked() {
+    const long long n = sim_->step_index();
+    if (std::find(extras_.dump_steps.begin(), extras_.dump_steps.end(), n) == extras_.dump_steps.end()) return;
+    fs::create_directories(dir_ / "dumps");
+    sim_->dump_step((dir_ / "dumps" / ("step_" + std::to_string(n) + ".hdf5")).string());
+  }
+  void write_checkpoint() {
+    write_text_atomically<InputError>((dir_ / "series.csv").string(), series_.csv());
+    write_snapshot(checkpoint_.string(), *sim_, to_metadata(state_));
+  }
+  // A snapshot of snapshots/, with its XDMF description beside it (experiments/granular/xdmf.hpp).
+  void write_snapshot_files(const std::string& path) {
+    write_snapshot(path, *sim_, to_metadata(state_));
+    if (p_.xdmf) write_xdmf(path, *sim_);
+  }
+
+  const BiaxialParameters& p_;
+  const fs::path dir_, checkpoint_;
+  const std::function<void(const BiaxialProgress&)>& progress_;
+  const BiaxialExtras& extras_;
+  const Clock::time_point wall_start_ = Clock::now();
+  Clock::time_point last_report_ = wall_start_;
+  DriverState state_;
+  Series series_;
+  std::unique_ptr<Simulation> sim_;
+  Walls walls_;
+  double area_particles_ = 0.0, m_mean_ = 0.0;
+  AnalysisOptions analysis_options_;
+  long long start_step_ = 0;
+  // Unconverged solver steps of the shear, and since the last series row.
+  UnconvergedSteps unconverged_total_, unconverged_interval_;
+};
+
+void BiaxialRun::open_checkpoint() {
+  std::optional<Snapshot> read;
+  if (extras_.guard_read)
+    extras_.guard_read(checkpoint_.string(), [&] { read.emplace(read_snapshot(checkpoint_.string())); });
+  else
+    read.emplace(read_snapshot(checkpoint_.string()));
+  Snapshot& snap = *read;
+  state_ = from_metadata(snap.metadata, checkpoint_.string());
+  sim_ = std::make_unique<Simulation>(std::move(snap.simulation));
+  series_.read((dir_ / "series.csv").string());
+  series_.truncate_after(sim_->step_index());
 }
 
-std::string format_duration(double s) {
-  char buf[32];
-  if (s >= 3600) std::snprintf(buf, sizeof buf, "%dh%02dm", int(s / 3600), int(std::fmod(s, 3600) / 60));
-  else if (s >= 60) std::snprintf(buf, sizeof buf, "%dm%02ds", int(s / 60), int(std::fmod(s, 60)));
-  else std::snprintf(buf, sizeof buf, "%.0fs", s);
-  return buf;
+// Approach: the right and top walls move inwards at a constant speed (inertia number
+// compaction_inertia_number) until the particles push back on each with sigma0 times
+// its length; from then on the wall is pushed by that force. A stress applied to the
+// loose deposit at once would slam the walls into it (the RCR inscribed in the
+// deposited disks leave it very loose at large eta).
+void BiaxialRun::approach_walls() {
+  Bodies& bodies = sim_->bodies();
+  const BoxGeometry b = box();
+  const double rate = p_.compaction_inertia_number / std::sqrt(m_mean_ / p_.sigma0);
+  bodies.control[walls_.right][0] = DofControl::velocity;
+  bodies.dof_value[walls_.right][0] = -rate * b.width();
+  bodies.control[walls_.top][1] = DofControl::velocity;
+  bodies.dof_value[walls_.top][1] = -rate * b.height();
+}
+
+// Compaction: the right and top walls pushed by sigma0 times the length of the face they load.
+void BiaxialRun::push_walls() {
+  const BoxGeometry b = box();
+  Bodies& bodies = sim_->bodies();
+  if (bodies.control[walls_.right][0] == DofControl::free) bodies.dof_value[walls_.right][0] = -p_.sigma0 * b.height();
+  if (bodies.control[walls_.top][1] == DofControl::free) bodies.dof_value[walls_.top][1] = -p_.sigma0 * b.width();
+}
+
+// A wall still approaching is pushed by a force from the step on which the particles
+// load it with sigma0 times its length.
+void BiaxialRun::release_loaded_walls(BodyForces& forces) {
+  Bodies& bodies = sim_->bodies();
+  const BoxGeometry b = box();
+  sim_->contact_forces(forces);
+  if (bodies.control[walls_.right][0] == DofControl::velocity && forces.fx[walls_.right] >= p_.sigma0 * b.height())
+    bodies.control[walls_.right][0] = DofControl::free;
+  if (bodies.control[walls_.top][1] == DofControl::velocity && forces.fy[walls_.top] >= p_.sigma0 * b.width())
+    bodies.control[walls_.top][1] = DofControl::free;
+}
+
+// True when the compaction ends: both walls pushed, E_kin < compaction_kinetic_ratio
+// sigma0 V, the solid fraction steady and the pushed walls' forces balanced (or the
+// step limit reached).
+bool BiaxialRun::compaction_check(BodyForces& forces) {
+  const BoxGeometry b = box();
+  const double nu = area_particles_ / b.area();
+  sim_->contact_forces(forces);
+  const double top_force = forces.fy[walls_.top], right_force = forces.fx[walls_.right];
+  // Particles push the top wall up and the right wall to the right.
+  const double top_balance = std::abs(top_force - p_.sigma0 * b.width()) / (p_.sigma0 * b.width());
+  const double right_balance = std::abs(right_force - p_.sigma0 * b.height()) / (p_.sigma0 * b.height());
+  const double ek = kinetic_energy(sim_->bodies());
+  const double fraction_change = std::abs(nu - state_.last_fraction) / nu;
+  const bool steady = state_.last_fraction > 0.0 && fraction_change <= p_.compaction_fraction_change;
+  state_.last_fraction = nu;
+  const bool pushed = sim_->bodies().control[walls_.right][0] == DofControl::free &&
+                      sim_->bodies().control[walls_.top][1] == DofControl::free;
+  const bool done = pushed && ek < p_.compaction_kinetic_ratio * p_.sigma0 * b.area() && steady &&
+                    top_balance < p_.compaction_force_balance && right_balance < p_.compaction_force_balance;
+  if (std::getenv("NSCD_DEBUG_COMPACTION"))
+    std::fprintf(stderr, "\n[compaction check] step %lld pushed %d ek/(s0 V) %.2e dnu %.2e top %.2e right %.2e\n",
+                 sim_->step_index(), pushed, ek / (p_.sigma0 * b.area()), fraction_change, top_balance, right_balance);
+  BiaxialProgress pr;
+  pr.stage = BiaxialStage::compaction;
+  pr.step = sim_->step_index();
+  pr.solid_fraction = nu;
+  report_progress(pr);
+  if (!done && state_.compaction_steps < p_.compaction_max_steps) return false;
+  state_.compaction_converged = done;
+  return true;
+}
+
+void BiaxialRun::compact() {
+  if (state_.compaction_steps == 0) approach_walls();
+  BodyForces forces;
+  while (true) {
+    push_walls();
+    sim_->step();
+    dump_if_asked();
+    ++state_.compaction_steps;
+    release_loaded_walls(forces);
+    if (state_.compaction_steps % p_.compaction_check_every == 0 || state_.compaction_steps >= p_.compaction_max_steps)
+      if (compaction_check(forces)) break;
+    if (sim_->step_index() % p_.checkpoint_every == 0) write_checkpoint();
+  }
+}
+
+// Start of the biaxial test: the reference box, v_y from the target inertia number.
+void BiaxialRun::start_shear() {
+  const BoxGeometry b = box();
+  state_.h0 = b.height();
+  state_.l0 = b.width();
+  const double strain_rate = p_.inertia_number / std::sqrt(m_mean_ / p_.sigma0);  // I = epsdot sqrt(m / p)
+  state_.top_velocity = strain_rate * state_.h0;
+  state_.stage = BiaxialStage::shear;
+  state_.next_snapshot = 0;
+  state_.shear_start_step = sim_->step_index();
+  StepOptions o = sim_->options();
+  o.friction.set(0, 0, p_.mu_particles);
+  o.friction.set(0, 1, p_.mu_walls);
+  sim_->set_options(o);
+  sim_->bodies().control[walls_.top][1] = DofControl::velocity;
+  drive_shear_walls(p_, {walls_.right, walls_.top, state_.top_velocity, state_.shear_start_step}, *sim_);
+  write_snapshot_files((dir_ / "snapshots" / "compacted.h5").string());
+  write_checkpoint();
+}
+
+// One row of series.csv (kSeriesHeader), and a progress report every 2 s.
+void BiaxialRun::sample_series(const StepReport& r, const BoxGeometry& b, const Strains& e,
+                               const Clock::time_point& shear_start, long long shear_first_step) {
+  const PackingAnalysis a = analyze_packing(sim_->bodies(), sim_->contacts(), p_.time_step, b, analysis_options_);
+  double penetration = 0.0;
+  for (double g : sim_->contacts().gap) penetration = std::max(penetration, -g);
+  const double strain_rate = state_.top_velocity / b.height();
+  const double inertia = a.stress.p > 0.0 ? strain_rate * std::sqrt(m_mean_ / a.stress.p) : 0.0;
+  std::ostringstream row;
+  row.precision(10);
+  row << sim_->step_index() << ',' << sim_->time() << ',' << e.eps_1 << ',' << e.eps_2 << ',' << e.eps_q << ','
+      << e.eps_p << ',' << a.q_over_p << ',' << a.stress.p << ',' << a.stress.q << ',' << a.solid_fraction << ','
+      << a.connectivity.z << ',' << a.connectivity.floating_fraction << ',' << inertia << ',' << a.grouped_contacts
+      << ',' << a.sliding_fraction << ',' << a.types[0].k << ',' << a.types[1].k << ',' << a.types[2].k << ','
+      << r.solver.iterations << ',' << r.solver.error << ',' << penetration / p_.r_min;
+  const QuasiStaticSample check = quasi_static_sample(sim_->bodies(), sim_->contacts(), p_.time_step, a.stress, p_.sigma0);
+  for (double ratio : check.wall_ratio) row << ',' << ratio;
+  row << ',' << check.sigma_xx_over_sigma0 << ',' << check.sigma_xx_over_wall << ',' << check.sigma_yy_over_wall << ','
+      << check.kinetic_over_pV << ',' << unconverged_interval_.count << ',' << unconverged_total_.count << ','
+      << unconverged_interval_.worst_error;
+  unconverged_interval_ = {};
+  series_.add(row.str(), sim_->step_index());
+  const auto now = Clock::now();
+  if (std::chrono::duration<double>(now - last_report_).count() <= 2.0 && e.eps_q < p_.eps_q_max) return;
+  last_report_ = now;
+  BiaxialProgress pr;
+  pr.stage = BiaxialStage::shear;
+  pr.step = sim_->step_index();
+  pr.eps_q = e.eps_q;
+  pr.q_over_p = a.q_over_p;
+  pr.solid_fraction = a.solid_fraction;
+  pr.inertia_number = inertia;
+  const double elapsed = std::chrono::duration<double>(now - shear_start).count();
+  const double steps = double(sim_->step_index() - shear_first_step);
+  pr.steps_per_second = elapsed > 0 ? steps / elapsed : 0.0;
+  pr.eta_seconds = e.eps_q > 0 && elapsed > 0 ? elapsed * (p_.eps_q_max - e.eps_q) / std::max(e.eps_q - 0.0, 1e-12) : 0.0;
+  report_progress(pr);
+}
+
+// The snapshots at every snapshot_every of eps_q passed, and the last one at eps_q_max.
+void BiaxialRun::write_due_snapshots(double eps_q) {
+  while (eps_q >= (state_.next_snapshot + 1) * p_.snapshot_every - 1e-12 || eps_q >= p_.eps_q_max) {
+    char name[64];
+    std::snprintf(name, sizeof name, "eps_q_%.4f.h5", std::min(eps_q, (state_.next_snapshot + 1) * p_.snapshot_every));
+    ++state_.next_snapshot;
+    write_snapshot_files((dir_ / "snapshots" / name).string());
+    if (eps_q >= p_.eps_q_max) break;
+  }
+}
+
+void BiaxialRun::shear() {
+  const BoxGeometry box0{0.0, state_.l0, 0.0, state_.h0};
+  const auto shear_start = Clock::now();
+  const long long shear_first_step = sim_->step_index();
+  double eps_q = strains(box(), box0).eps_q;
+  const ShearDrive drive{walls_.right, walls_.top, state_.top_velocity, state_.shear_start_step};
+  // Unconverged steps of the shear and since the last series row, from the step history
+  // (entry k is step k + 1), so that a resumed run counts what the straight one does.
+  const StepHistory& history = sim_->history();
+  const long long last_row = std::max(series_.last_step(state_.shear_start_step), state_.shear_start_step);
+  for (long long k = state_.shear_start_step; k < history.size(); ++k) {
+    unconverged_total_.add(history.status[k], history.error[k]);
+    if (k >= last_row) unconverged_interval_.add(history.status[k], history.error[k]);
+  }
+  while (eps_q < p_.eps_q_max) {
+    drive_shear_walls(p_, drive, *sim_);
+    const StepReport r = sim_->step();
+    unconverged_total_.add(r.solver.status, r.solver.error);
+    unconverged_interval_.add(r.solver.status, r.solver.error);
+    dump_if_asked();
+    const BoxGeometry b = box();
+    const Strains e = strains(b, box0);
+    eps_q = e.eps_q;
+    if (sim_->step_index() % p_.series_every == 0 || eps_q >= p_.eps_q_max)
+      sample_series(r, b, e, shear_start, shear_first_step);
+    write_due_snapshots(eps_q);
+    if (sim_->step_index() % p_.checkpoint_every == 0) write_checkpoint();
+  }
+  state_.stage = BiaxialStage::done;
+  write_checkpoint();
 }
 
 }  // namespace
 
-int biaxial_command(int argc, char** argv) {
-  cli::Arguments args(argc, argv, 2, biaxial_options());
-  if (args.has("help")) {
-    std::cout << "usage: nscd biaxial --preset P --eta E [--seed S] [--solver NAME --tol T] --out DIR [--resume | --summarize]\n\n"
-                 "Prepares a packing (geometric deposition, isotropic compaction) and runs the biaxial\n"
-                 "compression test of Azema & Radjai (2010). Writes DIR/parameters.toml, DIR/series.csv,\n"
-                 "DIR/snapshots/*.h5 and DIR/checkpoint.h5; a killed run continues with --resume.\n\noptions:\n"
-              << cli::help_text(biaxial_options());
-    return 0;
-  }
-  if (!args.positional().empty()) throw cli::UsageError("unexpected argument '" + args.positional()[0] + "'");
-  if (!args.has("out")) throw cli::UsageError("option --out is required");
-  const std::string out = args.text("out", "");
-  const bool resume = args.has("resume");
-  if (args.has("summarize")) {
-    for (const char* o : {"preset", "eta", "seed", "solver", "tol", "config", "set", "resume", "dump-step"})
-      if (args.has(o)) throw cli::UsageError(std::string("option --") + o + ": --summarize takes everything from " + out + "/parameters.toml");
-    const fs::path params = fs::path(out) / "parameters.toml";
-    if (!fs::exists(params)) throw cli::UsageError("option --summarize: " + params.string() + " does not exist");
-    Config config;
-    config.read_file(params.string());
-    const BiaxialParameters parameters = BiaxialParameters::from_config(config);
-    const std::string check = write_biaxial_summary(parameters, out);
-    const std::string plot = "/usr/bin/python3 '" + std::string(NSCD_SOURCE_DIR) + "/scripts/plot_biaxial.py' '" + out +
-                             "' > /dev/null";
-    if (!args.has("no-plots") && std::system(plot.c_str()) != 0)
-      std::fprintf(stderr, "nscd biaxial: plotting failed (%s); the summary is complete\n", plot.c_str());
-    std::printf("nscd biaxial: summary of %s rewritten (summary.toml, pdf_fn.csv, pdf_ft.csv%s); %s\n", out.c_str(),
-                args.has("no-plots") ? "" : ", plots/", check.c_str());
-    return 0;
-  }
-  BiaxialExtras extras;
-  if (args.has("dump-step"))
-    for (const std::string& text : args.list("dump-step", "")) {
-      char* end = nullptr;
-      const long long n = std::strtoll(text.c_str(), &end, 10);
-      if (text.empty() || *end != '\0' || n < 1)
-        throw cli::UsageError("option --dump-step: '" + text + "' is not a step number >= 1");
-      extras.dump_steps.push_back(n);
-    }
-  Config config;
-  if (resume) {
-    for (const char* o : {"preset", "eta", "seed", "solver", "tol", "config", "set"})
-      if (args.has(o)) throw cli::UsageError(std::string("option --") + o + ": a resumed run takes its parameters from " + out + "/parameters.toml");
-    const fs::path params = fs::path(out) / "parameters.toml";
-    if (!fs::exists(params)) throw cli::UsageError("option --resume: " + params.string() + " does not exist");
-    if (!fs::exists(fs::path(out) / "checkpoint.h5")) throw cli::UsageError("option --resume: " + out + "/checkpoint.h5 does not exist");
-    config.read_file(params.string());
-  } else {
-    cli::check_output_folder(out, "out");
-    if (fs::exists(fs::path(out) / "checkpoint.h5"))
-      throw cli::UsageError("option --out: " + out + " already holds a run (use --resume, or another folder)");
-    if (args.has("config")) config.read_file(args.text("config", ""));
-    if (args.has("preset")) config.set("preset", args.text("preset", ""));
-    if (args.has("eta")) config.set("eta", args.text("eta", ""));
-    if (args.has("seed")) config.set("seed", args.text("seed", ""));
-    if (args.has("solver")) config.set("solver", args.text("solver", ""));
-    if (args.has("tol")) config.set("tolerance", args.text("tol", ""));
-    if (args.has("set"))
-      for (const auto& kv : args.list("set", "")) config.set_from_argument(kv);
-  }
-  const BiaxialParameters parameters = BiaxialParameters::from_config(config);
-  if (!resume) {
-    fs::create_directories(out);
-    cli::write_text_atomically((fs::path(out) / "parameters.toml").string(),
-                               "# nscd biaxial: every parameter of this run\n" + config.to_toml());
-  }
-  const bool quiet = args.has("quiet");
-  auto progress = [&](const BiaxialProgress& pr) {
-    if (quiet) return;
-    if (pr.stage == "compaction")
-      std::fprintf(stderr, "\r[compaction] step %lld  nu %.4f            ", pr.step, pr.solid_fraction);
-    else
-      std::fprintf(stderr, "\r[biaxial] eps_q %.4f/%.3f  q/p %.3f  nu %.4f  I %.1e  %.0f steps/s  ETA %s    ",
-                   pr.eps_q, parameters.eps_q_max, pr.q_over_p, pr.solid_fraction, pr.inertia_number,
-                   pr.steps_per_second, format_duration(pr.eta_seconds).c_str());
-    std::fflush(stderr);
-  };
-  const BiaxialResult r = run_biaxial(parameters, out, resume, progress, extras);
-  if (!quiet) std::fprintf(stderr, "\n");
-  if (parameters.eps_q_max == 0.0) {
-    // Compaction only: the packing for later runs (nscd bench-step --from), no shear to summarize.
-    std::printf("nscd biaxial: compaction only (eps_q_max = 0), %lld steps in %s%s; the packing is %s\n", r.steps,
-                format_duration(r.seconds).c_str(),
-                r.compaction_converged ? "" : " (compaction stopped at its step limit before equilibrium)",
-                (fs::path(out) / "snapshots" / "compacted.h5").c_str());
-    return 0;
-  }
-  const std::string check = write_biaxial_summary(parameters, out);
-  const std::string plot = "/usr/bin/python3 '" + std::string(NSCD_SOURCE_DIR) + "/scripts/plot_biaxial.py' '" + out +
-                           "' > /dev/null";
-  if (!args.has("no-plots") && std::system(plot.c_str()) != 0)
-    std::fprintf(stderr, "nscd biaxial: plotting failed (%s); the data are complete\n", plot.c_str());
-  std::printf("nscd biaxial: %lld steps in %s%s; results in %s (summary.toml, series.csv, plots/, snapshots/); %s\n",
-              r.steps, format_duration(r.seconds).c_str(),
-              r.compaction_converged ? "" : " (compaction stopped at its step limit before equilibrium)", out.c_str(),
-              check.c_str());
-  return 0;
+BiaxialResult run_biaxial(const BiaxialParameters& p, const std::string& folder, bool resume,
+                          const std::function<void(const BiaxialProgress&)>& progress,
+                          const BiaxialExtras& extras) {
+  return BiaxialRun(p, folder, resume, progress, extras).run();
 }
 
 }  // namespace nscd

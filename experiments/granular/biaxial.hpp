@@ -18,6 +18,7 @@
 // eps_q = eps_1 - eps_2 >= 0 under compression, eps_p = eps_1 + eps_2 (> 0 contraction).
 
 #include "experiments/granular/config.hpp"
+#include "experiments/granular/input_error.hpp"
 
 #include <cstdint>
 #include <functional>
@@ -55,7 +56,7 @@ struct BiaxialParameters {
   std::string fallback_solver = "none";
   double tolerance = 1e-4;             // err of formulation.md §4 per step
   int max_iterations = 2000;           // per step
-  // nsgs: Anderson memory (0 = off). 2 for the quick and small presets, 0 for paper:
+  // nsgs: Anderson memory (0 = off). Mixing for the quick and small presets, not for paper:
   // with 6 seeds x 8 eta of the quick preset the measured quantities (sin phi*, solid
   // fraction, z, sliding fraction) agree with plain sweeps within 2.1 standard errors,
   // with no common sign, and the sweep runs 1.6x faster. At 13000 particles mixing is
@@ -84,11 +85,28 @@ struct BiaxialParameters {
   int xdmf = 1;
 
   // Preset defaults, then the config's values (which are all read, recorded and
-  // checked: an unknown key is an error). Throws cli::UsageError.
+  // checked: an unknown key is an error). Throws InputError.
   static BiaxialParameters from_config(Config& config);
   // Empty when valid, else one line naming the parameter.
   std::string validate() const;
 };
+
+// The presets, each defined once (biaxial.cpp) as a complete set of parameters: quick
+// (BiaxialParameters' in-class values), small and paper. `nscd biaxial --help` prints
+// them; a run's parameters.toml holds its preset's values with its overrides.
+struct BiaxialPreset {
+  std::string name;
+  std::string summary;              // one line for --help
+  BiaxialParameters parameters;
+};
+const std::vector<BiaxialPreset>& biaxial_presets();
+// nullptr when there is no preset of that name.
+const BiaxialPreset* find_biaxial_preset(const std::string& name);
+// "quick, small, paper".
+std::string biaxial_preset_names();
+// Every parameter of a preset as the keys of a config (what parameters.toml holds for a
+// run of that preset without overrides).
+Config biaxial_preset_config(const std::string& name);
 
 struct Bodies;
 struct StepOptions;
@@ -109,14 +127,20 @@ struct ShearDrive {
   long long start_step = 0;      // step index at the end of the compaction
 };
 // From a biaxial snapshot's metadata (snapshots/compacted.h5, checkpoints in the shear).
-// Throws cli::UsageError naming `path` when it is not one.
+// Throws InputError naming `path` when it is not one.
 ShearDrive shear_drive(const Simulation& simulation, const std::map<std::string, std::string>& metadata,
                        const std::string& path);
 // Sets the walls' force and velocity for the next step.
 void drive_shear_walls(const BiaxialParameters& parameters, const ShearDrive& drive, Simulation& simulation);
 
+// The driver's stages, in order: the isotropic compaction, the shear (the biaxial
+// compression proper), the end. A checkpoint records the stage it was written in
+// (metadata key "stage": "compaction", "biaxial" or "done"), and a resumed run goes on
+// from that stage.
+enum class BiaxialStage { compaction, shear, done };
+
 struct BiaxialProgress {
-  std::string stage;       // "compaction" or "biaxial"
+  BiaxialStage stage = BiaxialStage::compaction;  // compaction or shear
   long long step = 0;
   double eps_q = 0, q_over_p = 0, solid_fraction = 0, inertia_number = 0;
   double steps_per_second = 0, eta_seconds = 0;  // estimate for the whole stage (biaxial)
@@ -133,15 +157,16 @@ struct BiaxialExtras {
   // Global step indices (counted from the first compaction step) whose local problem is
   // written as an FCLIB file DIR/dumps/step_N.hdf5 (Simulation::dump_step).
   std::vector<long long> dump_steps;
+  // When set, a resumed run reads its checkpoint through it (the CLI passes
+  // cli::guard_hdf5_read: libhdf5's own crashes on a damaged file become one line).
+  std::function<void(const std::string& path, const std::function<void()>& read)> guard_read;
 };
 
-// Runs (or, with resume, continues) the test in `folder`. Bad parameters or an
-// unusable folder throw cli::UsageError; `progress` is called every few seconds.
+// Runs (or, with resume, continues) the test in `folder`: the stages from the one the
+// run is in (BiaxialStage). Bad parameters or an unusable folder throw InputError;
+// `progress` is called every few seconds.
 BiaxialResult run_biaxial(const BiaxialParameters& parameters, const std::string& folder, bool resume,
                           const std::function<void(const BiaxialProgress&)>& progress,
                           const BiaxialExtras& extras = {});
-
-// `nscd biaxial --preset P --eta E [--seed S] [--solver NAME --tol T] [--config F] [--set k=v] --out DIR [--resume]`
-int biaxial_command(int argc, char** argv);
 
 }  // namespace nscd

@@ -3,8 +3,9 @@
 #include "contact/snapshot.hpp"
 #include "experiments/granular/analysis.hpp"
 #include "experiments/granular/biaxial.hpp"
-#include "experiments/cli/cli.hpp"
+#include "experiments/granular/input_error.hpp"
 #include "experiments/granular/quasi_static.hpp"
+#include "formulation/temporary_file.hpp"
 
 #include <algorithm>
 #include <array>
@@ -24,7 +25,7 @@ namespace {
 // series.csv as columns by name.
 std::map<std::string, std::vector<double>> read_series(const std::string& path) {
   std::ifstream in(path);
-  if (!in) throw cli::UsageError(path + ": cannot read the time series");
+  if (!in) throw InputError(path + ": cannot read the time series");
   std::string line;
   std::getline(in, line);
   std::vector<std::string> names;
@@ -39,11 +40,11 @@ std::map<std::string, std::vector<double>> read_series(const std::string& path) 
     std::stringstream ss(line);
     std::string cell;
     for (const auto& name : names) {
-      if (!std::getline(ss, cell, ',')) throw cli::UsageError(path + ": a row has too few columns");
+      if (!std::getline(ss, cell, ',')) throw InputError(path + ": a row has too few columns");
       columns[name].push_back(std::strtod(cell.c_str(), nullptr));
     }
   }
-  if (columns["eps_q"].size() < 2) throw cli::UsageError(path + ": fewer than two samples");
+  if (columns["eps_q"].size() < 2) throw InputError(path + ": fewer than two samples");
   return columns;
 }
 
@@ -189,129 +190,152 @@ std::string quasi_static_keys(std::map<std::string, std::vector<double>>& series
   return "quasi-static check of the residual state " + v.describe(criteria);
 }
 
-}  // namespace
+using Series = std::map<std::string, std::vector<double>>;
+// The summary's keys and their values' text.
+class SummaryKeys {
+ public:
+  void put(const std::string& k, double v) { values_[k] = number(v); }
+  const std::map<std::string, std::string>& values() const { return values_; }
 
-std::string write_biaxial_summary(const BiaxialParameters& p, const std::string& folder) {
-  const fs::path dir(folder);
-  auto series = read_series((dir / "series.csv").string());
+ private:
+  std::map<std::string, std::string> values_;
+};
+
+PackingAnalysis analyze_snapshot(const fs::path& file, const AnalysisOptions& ao) {
+  const Snapshot snap = read_snapshot(file.string());
+  const Bodies& b = snap.simulation.bodies();
+  return analyze_packing(b, snap.simulation.contacts(), snap.simulation.options().time_step, box_inner_faces(b), ao);
+}
+
+// From series.csv: the run, the solver, the residual means of the series' quantities,
+// the solid fraction at given eps_q and the dilatancy.
+void series_keys(const BiaxialParameters& p, Series& series, const std::vector<int>& window, SummaryKeys& out) {
   const auto& eps_q = series["eps_q"];
-  std::map<std::string, std::string> out;  // key -> value text
-  auto put = [&](const std::string& k, double v) { out[k] = number(v); };
-
-  ResidualWindowOptions window_options;
-  const std::vector<int> window = residual_window(eps_q, series["q_over_p"], window_options);
-  if (window.empty()) throw cli::UsageError(folder + ": no residual-state samples in series.csv");
   const double eps_begin = eps_q[window.front()], eps_end = eps_q[window.back()];
-  put("eta", p.eta);
-  put("particles", p.particles);
-  put("seed", static_cast<double>(p.seed));
-  put("residual.eps_q_begin", eps_begin);
-  put("residual.eps_q_end", eps_end);
-  put("residual.samples", static_cast<double>(window.size()));
-  put("steps", series["step"].back());
+  out.put("eta", p.eta);
+  out.put("particles", p.particles);
+  out.put("seed", static_cast<double>(p.seed));
+  out.put("residual.eps_q_begin", eps_begin);
+  out.put("residual.eps_q_end", eps_end);
+  out.put("residual.samples", static_cast<double>(window.size()));
+  out.put("steps", series["step"].back());
   std::vector<int> all(eps_q.size());
   for (std::size_t k = 0; k < all.size(); ++k) all[k] = static_cast<int>(k);
-  put("solver_iterations.mean", series_statistics(series["iterations"], all).mean);
-  put("solver_error.mean", series_statistics(series["error"], all).mean);
-  put("max_penetration.max", *std::max_element(series["max_penetration"].begin(), series["max_penetration"].end()));
+  out.put("solver_iterations.mean", series_statistics(series["iterations"], all).mean);
+  out.put("solver_error.mean", series_statistics(series["error"], all).mean);
+  out.put("max_penetration.max", *std::max_element(series["max_penetration"].begin(), series["max_penetration"].end()));
 
-  const std::pair<const char*, const char*> series_keys[] = {
+  const std::pair<const char*, const char*> columns[] = {
       {"sin_phi", "q_over_p"},          {"solid_fraction", "solid_fraction"}, {"z", "z"},
       {"floating_fraction", "floating_fraction"}, {"inertia_number", "inertia_number"},
       {"sliding_fraction", "sliding_fraction"}};
-  for (const auto& [key, column] : series_keys) {
+  for (const auto& [key, column] : columns) {
     const SeriesStatistics s = series_statistics(series[column], window);
-    put(std::string(key) + ".mean", s.mean);
-    put(std::string(key) + ".std", s.std_dev);
+    out.put(std::string(key) + ".mean", s.mean);
+    out.put(std::string(key) + ".std", s.std_dev);
   }
   for (double at : {0.05, 0.10, 0.20, 0.30, 0.40}) {
     const double v = interpolate(eps_q, series["solid_fraction"], at);
     char key[48];
     std::snprintf(key, sizeof key, "solid_fraction.at_%.2f", at);
-    if (std::isfinite(v)) put(key, v);
+    if (std::isfinite(v)) out.put(key, v);
   }
   const auto psi = dilatancy_sin_psi_series(eps_q, series["eps_p"], 0.02);
   double psi_max = -1e300;
   for (double v : psi)
     if (std::isfinite(v)) psi_max = std::max(psi_max, v);
-  if (psi_max > -1e300) put("sin_psi.max", psi_max);
-  put("sin_psi.residual", dilatancy_sin_psi(eps_q, series["eps_p"], eps_begin, eps_end));
-  const std::string check = quasi_static_keys(series, window, put);
+  if (psi_max > -1e300) out.put("sin_psi.max", psi_max);
+  out.put("sin_psi.residual", dilatancy_sin_psi(eps_q, series["eps_p"], eps_begin, eps_end));
+}
 
-  // Snapshots: the residual ones, and the compacted (initial) state.
-  AnalysisOptions ao;
-  ao.friction = p.mu_particles;
+// The residual snapshots' means and deviations; their contact forces go to radial and
+// orthoradial (for the force pdfs).
+void residual_snapshot_keys(const fs::path& dir, double eps_begin, double eps_end, const AnalysisOptions& ao,
+                            SummaryKeys& out, std::vector<double>& radial, std::vector<double>& orthoradial) {
   Accumulator residual;
-  std::vector<double> radial, orthoradial;
   int snapshots = 0;
   for (const auto& entry : fs::directory_iterator(dir / "snapshots")) {
     const std::string name = entry.path().filename().string();
     if (name.rfind("eps_q_", 0) != 0 || entry.path().extension() != ".h5") continue;
     const double e = std::strtod(name.c_str() + 6, nullptr);
     if (e < eps_begin - 1e-9 || e > eps_end + 1e-9) continue;
-    const Snapshot snap = read_snapshot(entry.path().string());
-    const Bodies& b = snap.simulation.bodies();
-    const PackingAnalysis a =
-        analyze_packing(b, snap.simulation.contacts(), snap.simulation.options().time_step, box_inner_faces(b), ao);
+    const PackingAnalysis a = analyze_snapshot(entry.path(), ao);
     add_snapshot_quantities(a, residual);
     radial.insert(radial.end(), a.forces.radial.begin(), a.forces.radial.end());
     orthoradial.insert(orthoradial.end(), a.forces.orthoradial.begin(), a.forces.orthoradial.end());
     ++snapshots;
   }
-  put("residual.snapshots", snapshots);
+  out.put("residual.snapshots", snapshots);
   for (const auto& [key, values] : residual.samples) {
     double mean = 0.0, sq = 0.0;
     for (double v : values) mean += v;
     mean /= values.size();
     for (double v : values) sq += (v - mean) * (v - mean);
     if (key.rfind("P_c.", 0) == 0) {
-      put(key, mean);
+      out.put(key, mean);
     } else if (key == "solid_fraction" || key == "z" || key == "floating_fraction") {
       continue;  // the series' residual averages above are the ones reported
     } else {
-      put(key + ".mean", mean);
-      put(key + ".std", std::sqrt(sq / values.size()));
+      out.put(key + ".mean", mean);
+      out.put(key + ".std", std::sqrt(sq / values.size()));
     }
   }
+}
+
+// The compacted (initial) state, and a_p at several stages of the shear (paper Fig. of
+// a_p against eta at several eps_q), from the snapshots the run has.
+void snapshot_stage_keys(const fs::path& dir, const AnalysisOptions& ao, SummaryKeys& out) {
   const fs::path compacted = dir / "snapshots" / "compacted.h5";
   if (fs::exists(compacted)) {
-    const Snapshot snap = read_snapshot(compacted.string());
-    const Bodies& b = snap.simulation.bodies();
-    const PackingAnalysis a =
-        analyze_packing(b, snap.simulation.contacts(), snap.simulation.options().time_step, box_inner_faces(b), ao);
+    const PackingAnalysis a = analyze_snapshot(compacted, ao);
     Accumulator initial;
     add_snapshot_quantities(a, initial);
     for (const char* key : {"solid_fraction", "z", "z_points", "floating_fraction", "a_p", "a_c", "k_cc", "k_cs", "k_ss"})
-      put(std::string(key) + ".initial", initial.samples[key].front());
+      out.put(std::string(key) + ".initial", initial.samples[key].front());
     for (const auto& definition : connectivity_definitions(a))
       for (const std::string key : {"z.", "floating_fraction."})
-        put(key + definition.first + ".initial", initial.samples[key + definition.first].front());
-    for (int c = 0; c <= 12; ++c) put("P_c." + std::to_string(c) + ".initial", initial.samples["P_c." + std::to_string(c)].front());
+        out.put(key + definition.first + ".initial", initial.samples[key + definition.first].front());
+    for (int c = 0; c <= 12; ++c)
+      out.put("P_c." + std::to_string(c) + ".initial", initial.samples["P_c." + std::to_string(c)].front());
   }
-  // a_p at several stages of shear (paper Fig. of a_p against eta at several eps_q), from
-  // the snapshot written at that eps_q, when the run has one.
   for (const char* at : {"0.10", "0.20", "0.30", "0.40"}) {
     const fs::path file = dir / "snapshots" / (std::string("eps_q_") + at + "00.h5");
     if (!fs::exists(file)) continue;
-    const Snapshot snap = read_snapshot(file.string());
-    const Bodies& b = snap.simulation.bodies();
-    const PackingAnalysis a =
-        analyze_packing(b, snap.simulation.contacts(), snap.simulation.options().time_step, box_inner_faces(b), ao);
-    put(std::string("a_p.at_") + at, a.orientations.a_p);
+    out.put(std::string("a_p.at_") + at, analyze_snapshot(file, ao).orientations.a_p);
   }
+}
+
+}  // namespace
+
+std::string write_biaxial_summary(const BiaxialParameters& p, const std::string& folder) {
+  const fs::path dir(folder);
+  Series series = read_series((dir / "series.csv").string());
+  SummaryKeys out;
+  auto put = [&](const std::string& k, double v) { out.put(k, v); };
+  ResidualWindowOptions window_options;
+  const std::vector<int> window = residual_window(series["eps_q"], series["q_over_p"], window_options);
+  if (window.empty()) throw InputError(folder + ": no residual-state samples in series.csv");
+  series_keys(p, series, window, out);
+  const std::string check = quasi_static_keys(series, window, put);
+  AnalysisOptions ao;
+  ao.friction = p.mu_particles;
+  std::vector<double> radial, orthoradial;
+  residual_snapshot_keys(dir, series["eps_q"][window.front()], series["eps_q"][window.back()], ao, out, radial,
+                         orthoradial);
+  snapshot_stage_keys(dir, ao, out);
   if (!radial.empty()) {
     const PdfFit fn = fit_force_pdf(radial), ft = fit_force_pdf(orthoradial);
-    put("fn.alpha", fn.exponential_rate);
-    put("fn.beta", fn.power_exponent);
-    put("ft.alpha", ft.exponential_rate);
-    put("ft.beta", ft.power_exponent);
-    cli::write_text_atomically((dir / "pdf_fn.csv").string(), pdf_csv(fn));
-    cli::write_text_atomically((dir / "pdf_ft.csv").string(), pdf_csv(ft));
+    out.put("fn.alpha", fn.exponential_rate);
+    out.put("fn.beta", fn.power_exponent);
+    out.put("ft.alpha", ft.exponential_rate);
+    out.put("ft.beta", ft.power_exponent);
+    write_text_atomically<InputError>((dir / "pdf_fn.csv").string(), pdf_csv(fn));
+    write_text_atomically<InputError>((dir / "pdf_ft.csv").string(), pdf_csv(ft));
   }
   std::ostringstream text;
   text << "# nscd biaxial: residual-state summary (keys: experiments/granular/biaxial_summary.hpp)\n";
-  for (const auto& [k, v] : out) text << k << " = " << v << '\n';
-  cli::write_text_atomically((dir / "summary.toml").string(), text.str());
+  for (const auto& [k, v] : out.values()) text << k << " = " << v << '\n';
+  write_text_atomically<InputError>((dir / "summary.toml").string(), text.str());
   return check;
 }
 

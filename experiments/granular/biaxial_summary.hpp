@@ -52,7 +52,7 @@ struct BiaxialParameters;
 // Reads DIR/series.csv and DIR/snapshots/*.h5 and writes DIR/summary.toml and the pdf
 // CSVs (atomically). Returns one line: the quasi-static check's verdict ("quasi-static
 // check of the residual state passed" or "... failed: what"), or why there is none.
-// Throws cli::UsageError when the run is incomplete or unreadable.
+// Throws InputError when the run is incomplete or unreadable.
 std::string write_biaxial_summary(const BiaxialParameters& parameters, const std::string& folder);
 
 }  // namespace nscd

@@ -1,6 +1,6 @@
 #include "experiments/granular/config.hpp"
 
-#include "experiments/cli/cli.hpp"
+#include "experiments/granular/input_error.hpp"
 
 #include <cerrno>
 #include <cmath>
@@ -47,16 +47,16 @@ void Config::parse(const std::string& text, const std::string& source) {
     }
     body = trim(body);
     if (body.empty()) continue;
-    if (body.front() == '[') throw cli::UsageError(where + "sections are not supported; use flat keys");
+    if (body.front() == '[') throw InputError(where + "sections are not supported; use flat keys");
     const auto eq = body.find('=');
-    if (eq == std::string::npos) throw cli::UsageError(where + "expected key = value");
+    if (eq == std::string::npos) throw InputError(where + "expected key = value");
     const std::string key = trim(body.substr(0, eq));
     std::string value = trim(body.substr(eq + 1));
-    if (!valid_key(key)) throw cli::UsageError(where + "invalid key '" + key + "'");
-    if (value.empty()) throw cli::UsageError(where + "missing value for " + key);
+    if (!valid_key(key)) throw InputError(where + "invalid key '" + key + "'");
+    if (value.empty()) throw InputError(where + "missing value for " + key);
     bool quoted = false;
     if (value.front() == '"') {
-      if (value.size() < 2 || value.back() != '"') throw cli::UsageError(where + "unterminated string for " + key);
+      if (value.size() < 2 || value.back() != '"') throw InputError(where + "unterminated string for " + key);
       value = value.substr(1, value.size() - 2);
       quoted = true;
     }
@@ -67,7 +67,7 @@ void Config::parse(const std::string& text, const std::string& source) {
 
 void Config::read_file(const std::string& path) {
   std::ifstream in(path);
-  if (!in) throw cli::UsageError(path + ": cannot read the config file");
+  if (!in) throw InputError(path + ": cannot read the config file");
   std::stringstream ss;
   ss << in.rdbuf();
   parse(ss.str(), path);
@@ -75,7 +75,7 @@ void Config::read_file(const std::string& path) {
 
 void Config::set_from_argument(const std::string& assignment) {
   const auto eq = assignment.find('=');
-  if (eq == std::string::npos) throw cli::UsageError("option --set: expected key=value (got '" + assignment + "')");
+  if (eq == std::string::npos) throw InputError("option --set: expected key=value (got '" + assignment + "')");
   parse(assignment.substr(0, eq) + " = " + assignment.substr(eq + 1), "--set");
 }
 
@@ -94,7 +94,7 @@ double Config::real(const std::string& key, double fallback) {
   errno = 0;
   const double v = std::strtod(s, &end);
   if (end == s || *end != '\0' || errno == ERANGE || !std::isfinite(v))
-    throw cli::UsageError("config key " + key + ": '" + it->second + "' is not a finite number");
+    throw InputError("config key " + key + ": '" + it->second + "' is not a finite number");
   return v;
 }
 
@@ -110,7 +110,7 @@ int Config::integer(const std::string& key, int fallback) {
   errno = 0;
   const long v = std::strtol(s, &end, 10);
   if (end == s || *end != '\0' || errno == ERANGE || v > 2147483647L || v < -2147483647L)
-    throw cli::UsageError("config key " + key + ": '" + it->second + "' is not an integer");
+    throw InputError("config key " + key + ": '" + it->second + "' is not an integer");
   return static_cast<int>(v);
 }
 
@@ -123,7 +123,7 @@ bool Config::boolean(const std::string& key, bool fallback) {
   }
   if (it->second == "true") return true;
   if (it->second == "false") return false;
-  throw cli::UsageError("config key " + key + ": '" + it->second + "' is not true or false");
+  throw InputError("config key " + key + ": '" + it->second + "' is not true or false");
 }
 
 std::string Config::text(const std::string& key, const std::string& fallback) {

@@ -12,7 +12,7 @@ namespace nscd {
 
 class Config {
  public:
-  // Parses TOML-subset text; throws cli::UsageError("SOURCE:LINE: what is wrong").
+  // Parses TOML-subset text; throws InputError("SOURCE:LINE: what is wrong").
   void parse(const std::string& text, const std::string& source);
   void read_file(const std::string& path);
   // "key=value" from the command line.
@@ -23,7 +23,7 @@ class Config {
   const std::map<std::string, std::string>& values() const { return values_; }
 
   // Typed access with the default used (and recorded) when the key is absent.
-  // Range errors throw cli::UsageError naming the key.
+  // Range errors throw InputError naming the key.
   double real(const std::string& key, double fallback);
   int integer(const std::string& key, int fallback);
   bool boolean(const std::string& key, bool fallback);

@@ -44,6 +44,117 @@ struct Grid {
   }
 };
 
+// The pile as it grows: the disks, a grid over them, the surface profile (highest top
+// y + R of the disks over x bins of width R_min: a disk whose top lies far below the
+// profile at its x is buried and supports nothing new) and the surface disks (those that
+// may still support a new one).
+class Pile {
+ public:
+  Pile(double width, double r_min, double r_max, int particles)
+      : width_(width), r_max_(r_max), eps_(1e-12 * r_max), bins_(std::max(1, static_cast<int>(std::ceil(width / r_min)))),
+        profile_(bins_, 0.0) {
+    grid_.cell = 2.0 * r_max;
+    grid_.width = width;
+    grid_.nx = std::max(1, static_cast<int>(std::ceil(width / grid_.cell)));
+    disks_.reserve(particles);
+  }
+
+  // The lowest position where a disk of radius R rests: on the floor (against a side
+  // wall, touching a surface disk, or alone), against a side wall on a surface disk, or
+  // on two surface disks; ties keep the first found.
+  void resting_position(double R, double& best_x, double& best_y) const {
+    best_x = 0.0;
+    best_y = std::numeric_limits<double>::infinity();
+    auto consider = [&](double x, double y, int s1, int s2) {
+      if (y < best_y && fits(x, y, R, s1, s2)) {
+        best_x = x;
+        best_y = y;
+      }
+    };
+    consider(R, R, -1, -1);
+    consider(width_ - R, R, -1, -1);
+    for (int i : surface_) {
+      const DepositedDisk& a = disks_[i];
+      // Against a side wall, resting on disk a.
+      for (double x : {R, width_ - R}) {
+        const double dx = x - a.x, s = R + a.radius;
+        if (std::abs(dx) < s) consider(x, a.y + std::sqrt(s * s - dx * dx), i, -1);
+      }
+      // On the floor, touching disk a from either side.
+      const double s = R + a.radius, dy = R - a.y;
+      if (std::abs(dy) < s)
+        for (double side : {-1.0, 1.0}) consider(a.x + side * std::sqrt(s * s - dy * dy), R, i, -1);
+    }
+    for (std::size_t p = 0; p < surface_.size(); ++p)
+      for (std::size_t q = p + 1; q < surface_.size(); ++q) {
+        double x = 0.0, y = 0.0;
+        if (on_two(disks_[surface_[p]], disks_[surface_[q]], R, x, y)) consider(x, y, surface_[p], surface_[q]);
+      }
+  }
+
+  // Adds disk n and drops the buried ones from the surface: their top is more than
+  // 2 R_max below the surface profile over them.
+  void add(int n, double x, double y, double R) {
+    disks_.push_back({x, y, R});
+    grid_.insert(n, x, y);
+    for (int b = bin_of(x - R); b <= bin_of(x + R); ++b) profile_[b] = std::max(profile_[b], y + R);
+    surface_.push_back(n);
+    surface_.erase(std::remove_if(surface_.begin(), surface_.end(),
+                                  [&](int k) {
+                                    return disks_[k].y + disks_[k].radius <
+                                           profile_at(disks_[k].x, disks_[k].radius) - 4.0 * r_max_;
+                                  }),
+                   surface_.end());
+  }
+
+  std::vector<DepositedDisk>& disks() { return disks_; }
+
+ private:
+  // Resting on disks a and b: the upper intersection of the circles of radii R + R_a and
+  // R + R_b about their centres, stable only above and between its two supports (the
+  // weight lies in the cone of the two contact normals; otherwise it would roll off).
+  static bool on_two(const DepositedDisk& a, const DepositedDisk& b, double R, double& x, double& y) {
+    const double dx = b.x - a.x, dy = b.y - a.y, d2 = dx * dx + dy * dy;
+    const double ra = R + a.radius, rb = R + b.radius;
+    if (d2 >= (ra + rb) * (ra + rb) || d2 <= (ra - rb) * (ra - rb)) return false;
+    const double d = std::sqrt(d2);
+    const double along = (ra * ra - rb * rb + d2) / (2.0 * d);
+    const double h = std::sqrt(std::max(0.0, ra * ra - along * along));
+    const double mx = a.x + along * dx / d, my = a.y + along * dy / d;
+    // The two intersections; the upper one (larger y) is the resting position.
+    const double x1 = mx - h * dy / d, y1 = my + h * dx / d;
+    const double x2 = mx + h * dy / d, y2 = my - h * dx / d;
+    x = y1 >= y2 ? x1 : x2;
+    y = y1 >= y2 ? y1 : y2;
+    return !(x < std::min(a.x, b.x) || x > std::max(a.x, b.x) || y <= a.y || y <= b.y);
+  }
+
+  bool fits(double x, double y, double R, int skip1, int skip2) const {
+    if (x < R - eps_ || x > width_ - R + eps_ || y < R - eps_) return false;
+    bool ok = true;
+    grid_.around(x, y, [&](int k) {
+      if (!ok || k == skip1 || k == skip2) return;
+      const double dx = x - disks_[k].x, dy = y - disks_[k].y, s = R + disks_[k].radius - eps_;
+      if (dx * dx + dy * dy < s * s) ok = false;
+    });
+    return ok;
+  }
+
+  int bin_of(double x) const { return std::clamp(static_cast<int>(x / width_ * bins_), 0, bins_ - 1); }
+  double profile_at(double x, double half) const {
+    double h = 0.0;
+    for (int b = bin_of(x - half); b <= bin_of(x + half); ++b) h = std::max(h, profile_[b]);
+    return h;
+  }
+
+  double width_, r_max_, eps_;
+  int bins_;
+  std::vector<double> profile_;
+  Grid grid_;
+  std::vector<DepositedDisk> disks_;
+  std::vector<int> surface_;
+};
+
 }  // namespace
 
 std::vector<DepositedDisk> deposit_disks(const DepositionOptions& o, double* width_used) {
@@ -60,98 +171,14 @@ std::vector<DepositedDisk> deposit_disks(const DepositionOptions& o, double* wid
   if (width < 2.0 * r_max) throw std::invalid_argument("deposition: width is smaller than the largest particle");
   if (width_used) *width_used = width;
 
-  Grid grid;
-  grid.cell = 2.0 * r_max;
-  grid.width = width;
-  grid.nx = std::max(1, static_cast<int>(std::ceil(width / grid.cell)));
-  // Surface profile: highest top (y + R) of the disks over x bins of width R_min. A disk
-  // whose top lies far below the profile at its x is buried and supports nothing new.
-  const int bins = std::max(1, static_cast<int>(std::ceil(width / o.r_min)));
-  std::vector<double> profile(bins, 0.0);
-  auto bin_of = [&](double x) { return std::clamp(static_cast<int>(x / width * bins), 0, bins - 1); };
-  auto profile_at = [&](double x, double half) {
-    double h = 0.0;
-    for (int b = bin_of(x - half); b <= bin_of(x + half); ++b) h = std::max(h, profile[b]);
-    return h;
-  };
-
-  std::vector<DepositedDisk> disks;
-  disks.reserve(o.particles);
-  std::vector<int> surface;  // disks that may still support a new one
-  const double eps = 1e-12 * r_max;
-
-  auto fits = [&](double x, double y, double R, int skip1, int skip2) {
-    if (x < R - eps || x > width - R + eps || y < R - eps) return false;
-    bool ok = true;
-    grid.around(x, y, [&](int k) {
-      if (!ok || k == skip1 || k == skip2) return;
-      const double dx = x - disks[k].x, dy = y - disks[k].y, s = R + disks[k].radius - eps;
-      if (dx * dx + dy * dy < s * s) ok = false;
-    });
-    return ok;
-  };
-
+  Pile pile(width, o.r_min, r_max, o.particles);
   for (int n = 0; n < o.particles; ++n) {
-    const double R = radii[n];
-    double best_x = 0.0, best_y = std::numeric_limits<double>::infinity();
-    auto consider = [&](double x, double y, int s1, int s2) {
-      if (y < best_y && fits(x, y, R, s1, s2)) {
-        best_x = x;
-        best_y = y;
-      }
-    };
-    // On the floor: against a side wall, or touching one surface disk, or alone.
-    consider(R, R, -1, -1);
-    consider(width - R, R, -1, -1);
-    for (int i : surface) {
-      const DepositedDisk& a = disks[i];
-      // Against a side wall, resting on disk a.
-      for (double x : {R, width - R}) {
-        const double dx = x - a.x, s = R + a.radius;
-        if (std::abs(dx) < s) consider(x, a.y + std::sqrt(s * s - dx * dx), i, -1);
-      }
-      // On the floor, touching disk a from either side.
-      const double s = R + a.radius, dy = R - a.y;
-      if (std::abs(dy) < s)
-        for (double side : {-1.0, 1.0}) consider(a.x + side * std::sqrt(s * s - dy * dy), R, i, -1);
-    }
-    // Resting on two surface disks: the upper intersection of the circles of radii
-    // R + R_a and R + R_b about their centres.
-    for (std::size_t p = 0; p < surface.size(); ++p) {
-      const DepositedDisk& a = disks[surface[p]];
-      for (std::size_t q = p + 1; q < surface.size(); ++q) {
-        const DepositedDisk& b = disks[surface[q]];
-        const double dx = b.x - a.x, dy = b.y - a.y, d2 = dx * dx + dy * dy;
-        const double ra = R + a.radius, rb = R + b.radius;
-        if (d2 >= (ra + rb) * (ra + rb) || d2 <= (ra - rb) * (ra - rb)) continue;
-        const double d = std::sqrt(d2);
-        const double along = (ra * ra - rb * rb + d2) / (2.0 * d);
-        const double h = std::sqrt(std::max(0.0, ra * ra - along * along));
-        const double mx = a.x + along * dx / d, my = a.y + along * dy / d;
-        // The two intersections; the upper one (larger y) is the resting position.
-        const double x1 = mx - h * dy / d, y1 = my + h * dx / d;
-        const double x2 = mx + h * dy / d, y2 = my - h * dx / d;
-        const double x = y1 >= y2 ? x1 : x2, y = y1 >= y2 ? y1 : y2;
-        // Stable only above and between its two supports (the weight lies in the cone
-        // of the two contact normals; otherwise it would roll off).
-        if (x < std::min(a.x, b.x) || x > std::max(a.x, b.x) || y <= a.y || y <= b.y) continue;
-        consider(x, y, surface[p], surface[q]);
-      }
-    }
-    if (!std::isfinite(best_y)) throw std::logic_error("deposition: no free position found");
-    disks.push_back({best_x, best_y, R});
-    grid.insert(n, best_x, best_y);
-    for (int b = bin_of(best_x - R); b <= bin_of(best_x + R); ++b) profile[b] = std::max(profile[b], best_y + R);
-    surface.push_back(n);
-    // Drop buried disks: their top is more than 2 R_max below the surface profile over them.
-    surface.erase(std::remove_if(surface.begin(), surface.end(),
-                                 [&](int k) {
-                                   return disks[k].y + disks[k].radius <
-                                          profile_at(disks[k].x, disks[k].radius) - 4.0 * r_max;
-                                 }),
-                  surface.end());
+    double x = 0.0, y = 0.0;
+    pile.resting_position(radii[n], x, y);
+    if (!std::isfinite(y)) throw std::logic_error("deposition: no free position found");
+    pile.add(n, x, y, radii[n]);
   }
-  return disks;
+  return std::move(pile.disks());
 }
 
 }  // namespace nscd

@@ -151,6 +151,148 @@ void write_text(const std::string& target, const std::string& text) {
   temporary.commit();
 }
 
+// One contact of the contacts grid: a side-side pair once (its resultant).
+struct GroupedContact {
+  int i, j, type, points = 0;
+  double fx = 0, fy = 0, nx = 0, ny = 0, px = 0, py = 0;
+};
+
+// The particles' grid (one point per centre); its arrays go to `particles`.
+std::string particles_grid(const Bodies& b, const std::vector<int>& particle_bodies, double time,
+                           GridWriter& particles) {
+  const std::size_t n = particle_bodies.size();
+  std::vector<float> points, velocity, axis, orientation, omega, cap, half, circumscribed, eta;
+  std::vector<std::int32_t> vertices, shape, body;
+  for (std::size_t p = 0; p < n; ++p) {
+    const int k = particle_bodies[p];
+    points.insert(points.end(), {f32(b.x[k]), f32(b.y[k]), 0.0f});
+    velocity.insert(velocity.end(), {f32(b.vx[k]), f32(b.vy[k]), 0.0f});
+    axis.insert(axis.end(), {f32(std::cos(b.theta[k])), f32(std::sin(b.theta[k])), 0.0f});
+    double angle = std::fmod(b.theta[k], pi);
+    if (angle < 0.0) angle += pi;
+    orientation.push_back(f32(angle));
+    omega.push_back(f32(b.omega[k]));
+    cap.push_back(f32(b.radius[k]));
+    half.push_back(f32(b.half_length[k]));
+    const double R = b.radius[k] + b.half_length[k];
+    circumscribed.push_back(f32(R));
+    eta.push_back(f32(R > 0.0 ? b.half_length[k] / R : 0.0));
+    vertices.push_back(static_cast<std::int32_t>(p));
+    shape.push_back(b.shape[k] == ShapeKind::rcr ? 1 : 0);
+    body.push_back(k);
+  }
+  const std::string count = std::to_string(n);
+  std::string xml = grid_open("particles", time);
+  xml += "      <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" + count + "\" NodesPerElement=\"1\">\n  " +
+         particles.integers("vertices", 1, std::move(vertices)) + "      </Topology>\n";
+  xml += "      <Geometry GeometryType=\"XYZ\">\n  " + particles.reals("points", 3, std::move(points)) +
+         "      </Geometry>\n";
+  xml += particles.attribute("velocity", "Node", particles.reals("velocity", 3, std::move(velocity)));
+  xml += particles.attribute("axis", "Node", particles.reals("axis", 3, std::move(axis)));
+  xml += particles.attribute("orientation", "Node", particles.reals("orientation", 1, std::move(orientation)));
+  xml += particles.attribute("angular_velocity", "Node", particles.reals("angular_velocity", 1, std::move(omega)));
+  xml += particles.attribute("cap_radius", "Node", particles.reals("cap_radius", 1, std::move(cap)));
+  xml += particles.attribute("half_length", "Node", particles.reals("half_length", 1, std::move(half)));
+  xml += particles.attribute("circumscribed_radius", "Node",
+                             particles.reals("circumscribed_radius", 1, std::move(circumscribed)));
+  xml += particles.attribute("eta", "Node", particles.reals("eta", 1, std::move(eta)));
+  xml += particles.attribute("shape", "Node", particles.integers("shape", 1, std::move(shape)));
+  xml += particles.attribute("body", "Node", particles.integers("body", 1, std::move(body)));
+  xml += "    </Grid>\n";
+  return xml;
+}
+
+// The walls' grid (one segment per wall); its arrays go to `walls`.
+std::string walls_grid(const Bodies& b, const std::vector<int>& wall_bodies, double time, GridWriter& walls) {
+  std::vector<float> points, thickness, velocity;
+  std::vector<std::int32_t> segments, body;
+  for (std::size_t w = 0; w < wall_bodies.size(); ++w) {
+    const int k = wall_bodies[w];
+    const double ex = b.half_length[k] * std::cos(b.theta[k]), ey = b.half_length[k] * std::sin(b.theta[k]);
+    points.insert(points.end(), {f32(b.x[k] - ex), f32(b.y[k] - ey), 0.0f, f32(b.x[k] + ex), f32(b.y[k] + ey), 0.0f});
+    segments.insert(segments.end(), {static_cast<std::int32_t>(2 * w), static_cast<std::int32_t>(2 * w + 1)});
+    thickness.push_back(f32(2.0 * b.radius[k]));
+    velocity.insert(velocity.end(), {f32(b.vx[k]), f32(b.vy[k]), 0.0f});
+    body.push_back(k);
+  }
+  std::string xml = grid_open("walls", time);
+  xml += "      <Topology TopologyType=\"Polyline\" NumberOfElements=\"" + std::to_string(wall_bodies.size()) +
+         "\" NodesPerElement=\"2\">\n  " + walls.integers("segments", 2, std::move(segments)) + "      </Topology>\n";
+  xml += "      <Geometry GeometryType=\"XYZ\">\n  " + walls.reals("points", 3, std::move(points)) + "      </Geometry>\n";
+  xml += walls.attribute("thickness", "Cell", walls.reals("thickness", 1, std::move(thickness)));
+  xml += walls.attribute("velocity", "Cell", walls.reals("velocity", 3, std::move(velocity)));
+  xml += walls.attribute("body", "Cell", walls.integers("body", 1, std::move(body)));
+  xml += "    </Grid>\n";
+  return xml;
+}
+
+// The contacts grouped (a side-side pair's points summed), forces F = r / h.
+std::vector<GroupedContact> grouped_contacts(const Contacts& c, double time_step) {
+  const int nc = c.size();
+  std::vector<int> slot(nc, -1);  // grouped index of each group leader
+  std::vector<GroupedContact> grouped;
+  for (int a = 0; a < nc; ++a) {
+    const int leader = c.group[a] >= 0 && c.group[a] < nc ? c.group[a] : a;
+    if (slot[leader] < 0) {
+      slot[leader] = static_cast<int>(grouped.size());
+      grouped.push_back({c.body_i[a], c.body_j[a], static_cast<int>(c.type[a])});
+    }
+    GroupedContact& g = grouped[slot[leader]];
+    // F on i = (r_N n + r_T t) / h, t = (-n_y, n_x) (formulation.md §1).
+    g.fx += (c.rn[a] * c.nx[a] - c.rt[a] * c.ny[a]) / time_step;
+    g.fy += (c.rn[a] * c.ny[a] + c.rt[a] * c.nx[a]) / time_step;
+    g.nx += c.nx[a];
+    g.ny += c.ny[a];
+    g.px += c.px[a];
+    g.py += c.py[a];
+    ++g.points;
+  }
+  return grouped;
+}
+
+// The contacts' grid (one segment per grouped contact); its arrays go to `contacts`.
+std::string contacts_grid(const Bodies& b, const std::vector<GroupedContact>& grouped, double time,
+                          GridWriter& contacts) {
+  std::vector<float> points, normal_force, tangential_force, force, normal;
+  std::vector<std::int32_t> segments, type, point_count, body_i, body_j;
+  for (std::size_t k = 0; k < grouped.size(); ++k) {
+    const GroupedContact& g = grouped[k];
+    const double length = std::hypot(g.nx, g.ny);
+    const double nx = length > 0.0 ? g.nx / length : 0.0, ny = length > 0.0 ? g.ny / length : 0.0;
+    const double px = g.px / g.points, py = g.py / g.points;
+    for (int end : {g.i, g.j}) {
+      const bool wall = b.shape[end] == ShapeKind::wall;
+      points.insert(points.end(), {f32(wall ? px : b.x[end]), f32(wall ? py : b.y[end]), 0.0f});
+    }
+    segments.insert(segments.end(), {static_cast<std::int32_t>(2 * k), static_cast<std::int32_t>(2 * k + 1)});
+    normal_force.push_back(f32(g.fx * nx + g.fy * ny));
+    tangential_force.push_back(f32(-g.fx * ny + g.fy * nx));
+    force.insert(force.end(), {f32(g.fx), f32(g.fy), 0.0f});
+    normal.insert(normal.end(), {f32(nx), f32(ny), 0.0f});
+    type.push_back(g.type);
+    point_count.push_back(g.points);
+    body_i.push_back(g.i);
+    body_j.push_back(g.j);
+  }
+  std::string xml = grid_open("contacts", time);
+  xml += "      <Topology TopologyType=\"Polyline\" NumberOfElements=\"" + std::to_string(grouped.size()) +
+         "\" NodesPerElement=\"2\">\n  " + contacts.integers("segments", 2, std::move(segments)) +
+         "      </Topology>\n";
+  xml += "      <Geometry GeometryType=\"XYZ\">\n  " + contacts.reals("points", 3, std::move(points)) +
+         "      </Geometry>\n";
+  xml += contacts.attribute("normal_force", "Cell", contacts.reals("normal_force", 1, std::move(normal_force)));
+  xml += contacts.attribute("tangential_force", "Cell",
+                            contacts.reals("tangential_force", 1, std::move(tangential_force)));
+  xml += contacts.attribute("force", "Cell", contacts.reals("force", 3, std::move(force)));
+  xml += contacts.attribute("normal", "Cell", contacts.reals("normal", 3, std::move(normal)));
+  xml += contacts.attribute("type", "Cell", contacts.integers("type", 1, std::move(type)));
+  xml += contacts.attribute("point_count", "Cell", contacts.integers("point_count", 1, std::move(point_count)));
+  xml += contacts.attribute("body_i", "Cell", contacts.integers("body_i", 1, std::move(body_i)));
+  xml += contacts.attribute("body_j", "Cell", contacts.integers("body_j", 1, std::move(body_j)));
+  xml += "    </Grid>\n";
+  return xml;
+}
+
 }  // namespace
 
 XdmfPaths xdmf_paths(const std::string& snapshot_path) {
@@ -170,145 +312,21 @@ void write_xdmf(const std::string& snapshot_path, const Bodies& b, const Contact
   std::string xml =
       "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n<Xdmf Version=\"2.0\">\n  <Domain>\n";
   std::vector<const GridWriter*> written;
-
-  // ---- particles: one point per centre
-  GridWriter particles("particles", reference);
   std::vector<int> particle_bodies, wall_bodies;
   for (int k = 0; k < b.size(); ++k) (b.shape[k] == ShapeKind::wall ? wall_bodies : particle_bodies).push_back(k);
+  GridWriter particles("particles", reference), walls("walls", reference), contacts("contacts", reference);
   if (!particle_bodies.empty()) {
-    const std::size_t n = particle_bodies.size();
-    std::vector<float> points, velocity, axis, orientation, omega, cap, half, circumscribed, eta;
-    std::vector<std::int32_t> vertices, shape, body;
-    for (std::size_t p = 0; p < n; ++p) {
-      const int k = particle_bodies[p];
-      points.insert(points.end(), {f32(b.x[k]), f32(b.y[k]), 0.0f});
-      velocity.insert(velocity.end(), {f32(b.vx[k]), f32(b.vy[k]), 0.0f});
-      axis.insert(axis.end(), {f32(std::cos(b.theta[k])), f32(std::sin(b.theta[k])), 0.0f});
-      double angle = std::fmod(b.theta[k], pi);
-      if (angle < 0.0) angle += pi;
-      orientation.push_back(f32(angle));
-      omega.push_back(f32(b.omega[k]));
-      cap.push_back(f32(b.radius[k]));
-      half.push_back(f32(b.half_length[k]));
-      const double R = b.radius[k] + b.half_length[k];
-      circumscribed.push_back(f32(R));
-      eta.push_back(f32(R > 0.0 ? b.half_length[k] / R : 0.0));
-      vertices.push_back(static_cast<std::int32_t>(p));
-      shape.push_back(b.shape[k] == ShapeKind::rcr ? 1 : 0);
-      body.push_back(k);
-    }
-    const std::string count = std::to_string(n);
-    xml += grid_open("particles", time);
-    xml += "      <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" + count + "\" NodesPerElement=\"1\">\n  " +
-           particles.integers("vertices", 1, std::move(vertices)) + "      </Topology>\n";
-    xml += "      <Geometry GeometryType=\"XYZ\">\n  " + particles.reals("points", 3, std::move(points)) +
-           "      </Geometry>\n";
-    xml += particles.attribute("velocity", "Node", particles.reals("velocity", 3, std::move(velocity)));
-    xml += particles.attribute("axis", "Node", particles.reals("axis", 3, std::move(axis)));
-    xml += particles.attribute("orientation", "Node", particles.reals("orientation", 1, std::move(orientation)));
-    xml += particles.attribute("angular_velocity", "Node", particles.reals("angular_velocity", 1, std::move(omega)));
-    xml += particles.attribute("cap_radius", "Node", particles.reals("cap_radius", 1, std::move(cap)));
-    xml += particles.attribute("half_length", "Node", particles.reals("half_length", 1, std::move(half)));
-    xml += particles.attribute("circumscribed_radius", "Node",
-                               particles.reals("circumscribed_radius", 1, std::move(circumscribed)));
-    xml += particles.attribute("eta", "Node", particles.reals("eta", 1, std::move(eta)));
-    xml += particles.attribute("shape", "Node", particles.integers("shape", 1, std::move(shape)));
-    xml += particles.attribute("body", "Node", particles.integers("body", 1, std::move(body)));
-    xml += "    </Grid>\n";
+    xml += particles_grid(b, particle_bodies, time, particles);
     written.push_back(&particles);
   }
-
-  // ---- walls: one segment per wall
-  GridWriter walls("walls", reference);
   if (!wall_bodies.empty()) {
-    std::vector<float> points, thickness, velocity;
-    std::vector<std::int32_t> segments, body;
-    for (std::size_t w = 0; w < wall_bodies.size(); ++w) {
-      const int k = wall_bodies[w];
-      const double ex = b.half_length[k] * std::cos(b.theta[k]), ey = b.half_length[k] * std::sin(b.theta[k]);
-      points.insert(points.end(), {f32(b.x[k] - ex), f32(b.y[k] - ey), 0.0f, f32(b.x[k] + ex), f32(b.y[k] + ey), 0.0f});
-      segments.insert(segments.end(), {static_cast<std::int32_t>(2 * w), static_cast<std::int32_t>(2 * w + 1)});
-      thickness.push_back(f32(2.0 * b.radius[k]));
-      velocity.insert(velocity.end(), {f32(b.vx[k]), f32(b.vy[k]), 0.0f});
-      body.push_back(k);
-    }
-    xml += grid_open("walls", time);
-    xml += "      <Topology TopologyType=\"Polyline\" NumberOfElements=\"" + std::to_string(wall_bodies.size()) +
-           "\" NodesPerElement=\"2\">\n  " + walls.integers("segments", 2, std::move(segments)) + "      </Topology>\n";
-    xml += "      <Geometry GeometryType=\"XYZ\">\n  " + walls.reals("points", 3, std::move(points)) + "      </Geometry>\n";
-    xml += walls.attribute("thickness", "Cell", walls.reals("thickness", 1, std::move(thickness)));
-    xml += walls.attribute("velocity", "Cell", walls.reals("velocity", 3, std::move(velocity)));
-    xml += walls.attribute("body", "Cell", walls.integers("body", 1, std::move(body)));
-    xml += "    </Grid>\n";
+    xml += walls_grid(b, wall_bodies, time, walls);
     written.push_back(&walls);
   }
-
-  // ---- contacts: one segment per contact, a side-side pair once (its resultant)
-  GridWriter contacts("contacts", reference);
-  {
-    const int nc = c.size();
-    std::vector<int> slot(nc, -1);  // grouped index of each group leader
-    struct Grouped {
-      int i, j, type, points = 0;
-      double fx = 0, fy = 0, nx = 0, ny = 0, px = 0, py = 0;
-    };
-    std::vector<Grouped> grouped;
-    for (int a = 0; a < nc; ++a) {
-      const int leader = c.group[a] >= 0 && c.group[a] < nc ? c.group[a] : a;
-      if (slot[leader] < 0) {
-        slot[leader] = static_cast<int>(grouped.size());
-        grouped.push_back({c.body_i[a], c.body_j[a], static_cast<int>(c.type[a])});
-      }
-      Grouped& g = grouped[slot[leader]];
-      // F on i = (r_N n + r_T t) / h, t = (-n_y, n_x) (formulation.md §1).
-      g.fx += (c.rn[a] * c.nx[a] - c.rt[a] * c.ny[a]) / time_step;
-      g.fy += (c.rn[a] * c.ny[a] + c.rt[a] * c.nx[a]) / time_step;
-      g.nx += c.nx[a];
-      g.ny += c.ny[a];
-      g.px += c.px[a];
-      g.py += c.py[a];
-      ++g.points;
-    }
-    if (!grouped.empty()) {
-      std::vector<float> points, normal_force, tangential_force, force, normal;
-      std::vector<std::int32_t> segments, type, point_count, body_i, body_j;
-      for (std::size_t k = 0; k < grouped.size(); ++k) {
-        const Grouped& g = grouped[k];
-        const double length = std::hypot(g.nx, g.ny);
-        const double nx = length > 0.0 ? g.nx / length : 0.0, ny = length > 0.0 ? g.ny / length : 0.0;
-        const double px = g.px / g.points, py = g.py / g.points;
-        for (int end : {g.i, g.j}) {
-          const bool wall = b.shape[end] == ShapeKind::wall;
-          points.insert(points.end(), {f32(wall ? px : b.x[end]), f32(wall ? py : b.y[end]), 0.0f});
-        }
-        segments.insert(segments.end(), {static_cast<std::int32_t>(2 * k), static_cast<std::int32_t>(2 * k + 1)});
-        normal_force.push_back(f32(g.fx * nx + g.fy * ny));
-        tangential_force.push_back(f32(-g.fx * ny + g.fy * nx));
-        force.insert(force.end(), {f32(g.fx), f32(g.fy), 0.0f});
-        normal.insert(normal.end(), {f32(nx), f32(ny), 0.0f});
-        type.push_back(g.type);
-        point_count.push_back(g.points);
-        body_i.push_back(g.i);
-        body_j.push_back(g.j);
-      }
-      xml += grid_open("contacts", time);
-      xml += "      <Topology TopologyType=\"Polyline\" NumberOfElements=\"" + std::to_string(grouped.size()) +
-             "\" NodesPerElement=\"2\">\n  " + contacts.integers("segments", 2, std::move(segments)) +
-             "      </Topology>\n";
-      xml += "      <Geometry GeometryType=\"XYZ\">\n  " + contacts.reals("points", 3, std::move(points)) +
-             "      </Geometry>\n";
-      xml += contacts.attribute("normal_force", "Cell", contacts.reals("normal_force", 1, std::move(normal_force)));
-      xml += contacts.attribute("tangential_force", "Cell",
-                                contacts.reals("tangential_force", 1, std::move(tangential_force)));
-      xml += contacts.attribute("force", "Cell", contacts.reals("force", 3, std::move(force)));
-      xml += contacts.attribute("normal", "Cell", contacts.reals("normal", 3, std::move(normal)));
-      xml += contacts.attribute("type", "Cell", contacts.integers("type", 1, std::move(type)));
-      xml += contacts.attribute("point_count", "Cell", contacts.integers("point_count", 1, std::move(point_count)));
-      xml += contacts.attribute("body_i", "Cell", contacts.integers("body_i", 1, std::move(body_i)));
-      xml += contacts.attribute("body_j", "Cell", contacts.integers("body_j", 1, std::move(body_j)));
-      xml += "    </Grid>\n";
-      written.push_back(&contacts);
-    }
+  const std::vector<GroupedContact> grouped = grouped_contacts(c, time_step);
+  if (!grouped.empty()) {
+    xml += contacts_grid(b, grouped, time, contacts);
+    written.push_back(&contacts);
   }
   xml += "  </Domain>\n</Xdmf>\n";
 

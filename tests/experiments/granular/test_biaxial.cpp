@@ -8,6 +8,7 @@
 #include "experiments/granular/analysis.hpp"
 #include "experiments/granular/biaxial.hpp"
 #include "experiments/granular/config.hpp"
+#include "experiments/granular/input_error.hpp"
 #include "formulation/fclib.hpp"
 #include "support.hpp"
 
@@ -17,6 +18,7 @@
 #include <map>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 using namespace nscd;
 using namespace nscd::test;
@@ -338,4 +340,71 @@ TEST_CASE("the presets' solver settings: Anderson mixing for quick and small, pl
   overridden.set_from_argument("preset=" + preset);
   overridden.set_from_argument("anderson_memory=5");
   CHECK(BiaxialParameters::from_config(overridden).anderson_memory == 5);
+}
+
+TEST_CASE("the presets: defined once, their values the keys of parameters.toml", "[biaxial]") {
+  CHECK(biaxial_preset_names() == "quick, small, paper");
+  REQUIRE(find_biaxial_preset("small") != nullptr);
+  CHECK(find_biaxial_preset("large") == nullptr);
+  CHECK(find_biaxial_preset("quick")->parameters.particles == 400);
+  CHECK(find_biaxial_preset("small")->parameters.particles == 2000);
+  CHECK(find_biaxial_preset("paper")->parameters.particles == 13000);
+  CHECK(find_biaxial_preset("paper")->parameters.eps_q_max == 0.4);
+  const Config paper = biaxial_preset_config("paper");
+  CHECK(paper.values().at("particles") == "13000");
+  CHECK(paper.values().at("preset") == "paper");
+  Config unknown;
+  unknown.set("preset", "large");
+  CHECK_THROWS_WITH(BiaxialParameters::from_config(unknown), "preset: 'large' is not one of quick, small, paper");
+  CHECK_THROWS_AS(BiaxialParameters::from_config(unknown), InputError);
+}
+
+TEST_CASE("shear_drive: the stage of a checkpoint's metadata, by its name", "[biaxial][resume]") {
+  BiaxialParameters p;
+  p.particles = 20;
+  Simulation sim(build_biaxial_scene(p), biaxial_step_options(p));
+  Metadata m = {{"h0", "1"},           {"l0", "1"},
+                {"top_velocity", "0.5"}, {"last_fraction", "0.8"},
+                {"compaction_steps", "10"}, {"compaction_converged", "1"},
+                {"next_snapshot", "0"},  {"shear_start_step", "7"}};
+  m["stage"] = "biaxial";
+  const ShearDrive drive = shear_drive(sim, m, "run/checkpoint.h5");
+  CHECK(drive.top_velocity == 0.5);
+  CHECK(drive.start_step == 7);
+  CHECK(drive.top == sim.bodies().size() - 1);
+  m["stage"] = "done";
+  CHECK(shear_drive(sim, m, "run/checkpoint.h5").start_step == 7);
+  m["stage"] = "compaction";
+  CHECK_THROWS_WITH(shear_drive(sim, m, "run/checkpoint.h5"),
+                    "run/checkpoint.h5: the packing is not compacted yet (stage compaction)");
+  m["stage"] = "shear";  // the enum's name is not a stage name of the files
+  CHECK_THROWS_AS(shear_drive(sim, m, "run/checkpoint.h5"), InputError);
+  m.erase("stage");
+  CHECK_THROWS_WITH(shear_drive(sim, m, "run/checkpoint.h5"), "run/checkpoint.h5: not a biaxial checkpoint (no stage)");
+}
+
+TEST_CASE("nscd biaxial --help prints every preset's parameters", "[biaxial][cli]") {
+  const auto help = run_command(nscd_binary() + " biaxial --help");
+  CHECK(help.exit_code == 0);
+  // The table's row of a key: its values for quick, small and paper.
+  auto row = [&](const std::string& key) {
+    std::istringstream lines(help.output);
+    std::string line;
+    while (std::getline(lines, line)) {
+      std::istringstream words(line);
+      std::string first;
+      words >> first;
+      if (first != key) continue;
+      std::vector<std::string> values;
+      for (std::string w; words >> w;) values.push_back(w);
+      return values;
+    }
+    return std::vector<std::string>{};
+  };
+  CHECK(row("parameter") == std::vector<std::string>{"quick", "small", "paper"});
+  CHECK(row("particles") == std::vector<std::string>{"400", "2000", "13000"});
+  CHECK(row("anderson_memory") == std::vector<std::string>{"2", "2", "0"});
+  CHECK(row("eps_q_max") == std::vector<std::string>{"0.15", "0.4", "0.4"});
+  CHECK(row("alert_fraction") == std::vector<std::string>{"0.2", "0.2", "0.2"});
+  CHECK_THAT(help.output, Catch::Matchers::Contains("solver tolerance per step (default 0.0001)"));
 }

@@ -1,7 +1,7 @@
 // Flat TOML-subset configuration: parsing, overrides, typed access, round trip.
 #include <catch2/catch.hpp>
 
-#include "experiments/cli/cli.hpp"
+#include "experiments/granular/input_error.hpp"
 #include "experiments/granular/config.hpp"
 
 using namespace nscd;
@@ -37,5 +37,5 @@ TEST_CASE("config: bad input names the source and line or key", "[config]") {
   e.parse("typo_key = 1\n", "h.toml");
   REQUIRE(e.unused_keys().size() == 1);
   CHECK(e.unused_keys()[0] == "typo_key");
-  CHECK_THROWS_AS(e.read_file("/nonexistent/config.toml"), cli::UsageError);
+  CHECK_THROWS_AS(e.read_file("/nonexistent/config.toml"), InputError);
 }
