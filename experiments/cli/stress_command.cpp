@@ -1,6 +1,6 @@
 // nscd stress: every registered backend on families of hard, hand-made local problems.
 //
-//   nscd stress [--out FILE.csv] [--tol 1e-8] [--time-limit S]
+//   nscd stress [--out FILE.csv] [--tol T] [--time-limit S]   (defaults: stress_solver_options)
 //
 // The problems are the hard hand-made families of the problem zoo
 // (formulation/zoo/zoo.hpp: zoo::hard_cases).
@@ -34,13 +34,35 @@ namespace nscd {
 
 namespace {
 
+// The solver options of every stress solve: SolverOptions{} to a tight tolerance, capped
+// in iterations and wall time per solve, without history (--tol and --time-limit
+// override their fields).
+SolverOptions stress_solver_options() {
+  SolverOptions options;
+  options.tolerance = 1e-8;
+  options.max_iterations = 20000;
+  options.time_limit = 10.0;
+  options.record_history = false;
+  return options;
+}
+
+std::string number(double x) {
+  std::ostringstream s;
+  s << x;
+  return s.str();
+}
+
+// The help quotes stress_solver_options().
 const std::vector<cli::OptionSpec>& stress_options() {
-  static const std::vector<cli::OptionSpec> specs = {
-      {"out", true, "write the table as CSV to this file (atomically)", "FILE.csv"},
-      {"tol", true, "solver tolerance (default 1e-8)", "T"},
-      {"time-limit", true, "seconds of wall time per solve (default 10)", "S"},
-      {"help", false, "show this help"},
-  };
+  static const std::vector<cli::OptionSpec> specs = [] {
+    const SolverOptions d = stress_solver_options();
+    return std::vector<cli::OptionSpec>{
+        {"out", true, "write the table as CSV to this file (atomically)", "FILE.csv"},
+        {"tol", true, "solver tolerance (default " + number(d.tolerance) + ")", "T"},
+        {"time-limit", true, "seconds of wall time per solve (default " + number(d.time_limit) + ")", "S"},
+        {"help", false, "show this help"},
+    };
+  }();
   return specs;
 }
 
@@ -225,16 +247,12 @@ int stress_command(int argc, char** argv) {
     return 0;
   }
   if (!args.positional().empty()) throw cli::UsageError("unexpected argument '" + args.positional().front() + "'");
-  const double tol = args.positive("tol", 1e-8);
-  const double time_limit = args.positive("time-limit", 10.0);
+  SolverOptions options = stress_solver_options();
+  options.tolerance = args.positive("tol", options.tolerance);
+  options.time_limit = args.positive("time-limit", options.time_limit);
+  const double tol = options.tolerance, time_limit = options.time_limit;
   const std::string out = args.text("out", "");
   if (!out.empty()) cli::check_writable(out, "out");
-
-  SolverOptions options;
-  options.tolerance = tol;
-  options.max_iterations = 20000;
-  options.time_limit = time_limit;
-  options.record_history = false;
   if (const std::string why = options.validate(); !why.empty()) throw cli::UsageError(why);
 
   const std::vector<zoo::HardCase> cases = zoo::hard_cases();

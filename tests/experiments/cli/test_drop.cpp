@@ -6,7 +6,7 @@
 
 #include "contact/detection.hpp"
 #include "contact/snapshot.hpp"
-#include "experiments/cli/drop_command.hpp"
+#include "experiments/granular/drop.hpp"
 #include "support.hpp"
 
 #include <algorithm>
