@@ -22,14 +22,31 @@ namespace nscd {
 
 namespace {
 
+// The perturbation without options: the problem as it is (friction unscaled, no noise).
+struct Perturbation {
+  double mu_scale = 1.0;
+  double noise = 0.0;
+  int seed = 1;
+};
+
+std::string number(double x) {
+  std::ostringstream s;
+  s << x;
+  return s.str();
+}
+
+// The help quotes Perturbation's defaults.
 const std::vector<cli::OptionSpec>& perturb_options() {
-  static const std::vector<cli::OptionSpec> specs = {
-      {"out", true, "the perturbed problem (FCLIB, written atomically)", "FILE.hdf5"},
-      {"mu-scale", true, "factor on every friction coefficient (default 1)", "S"},
-      {"noise", true, "relative noise on q (local) or f and w (global), in [0, 1) (default 0)", "E"},
-      {"noise-seed", true, "seed of the noise (default 1)", "K"},
-      {"help", false, "show this help"},
-  };
+  static const std::vector<cli::OptionSpec> specs = [] {
+    const Perturbation d;
+    return std::vector<cli::OptionSpec>{
+        {"out", true, "the perturbed problem (FCLIB, written atomically)", "FILE.hdf5"},
+        {"mu-scale", true, "factor on every friction coefficient (default " + number(d.mu_scale) + ")", "S"},
+        {"noise", true, "relative noise on q (local) or f and w (global), in [0, 1) (default " + number(d.noise) + ")", "E"},
+        {"noise-seed", true, "seed of the noise (default " + std::to_string(d.seed) + ")", "K"},
+        {"help", false, "show this help"},
+    };
+  }();
   return specs;
 }
 
@@ -66,11 +83,12 @@ int perturb_command(int argc, char** argv) {
     throw cli::UsageError("perturb needs exactly one problem file (got " + std::to_string(args.positional().size()) + ")");
   if (!args.has("out")) throw cli::UsageError("option --out is required");
   const std::string path = args.positional()[0], out = args.text("out", "");
-  const double mu_scale = args.real("mu-scale", 1.0);
+  const Perturbation d;
+  const double mu_scale = args.real("mu-scale", d.mu_scale);
   if (!(mu_scale >= 0.0)) throw cli::UsageError("option --mu-scale: must be >= 0");
-  const double noise = args.real("noise", 0.0);
+  const double noise = args.real("noise", d.noise);
   if (!(noise >= 0.0 && noise < 1.0)) throw cli::UsageError("option --noise: must be in [0, 1)");
-  const int seed = args.integer("noise-seed", 1, 0);
+  const int seed = args.integer("noise-seed", d.seed, 0);
   cli::check_writable(out, "out");
 
   FclibFile file;
