@@ -206,6 +206,7 @@ void write_contents(const Writer& out, const Simulation& simulation, const Metad
   out.number("/options/alert_distance", o.detection.alert_distance);
   out.number("/options/alert_velocity_factor", o.alert_velocity_factor);
   out.number("/options/overlap_correction", o.overlap_correction);
+  out.number("/options/overlap_removal", static_cast<int>(o.overlap_removal));
   out.number("/options/parallel_tolerance", o.detection.parallel_tolerance);
   out.strings("/options/solver", {o.solver});
   out.number("/options/tolerance", s.tolerance);
@@ -436,6 +437,9 @@ StepOptions read_options(const Reader& in) {
   o.detection.alert_distance = in.number<double>("/options/alert_distance");
   o.alert_velocity_factor = in.number<double>("/options/alert_velocity_factor");
   o.overlap_correction = in.number<double>("/options/overlap_correction");
+  // Absent in snapshots written before the projection existed: the velocity term.
+  if (in.exists("/options/overlap_removal"))
+    o.overlap_removal = static_cast<OverlapRemoval>(in.integer("/options/overlap_removal", 0, 1));
   o.detection.parallel_tolerance = in.number<double>("/options/parallel_tolerance");
   o.solver = in.string("/options/solver");
   SolverOptions& s = o.solver_options;

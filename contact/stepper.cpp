@@ -119,6 +119,8 @@ std::string StepOptions::validate() const {
     msg << "detection.alert_distance must be a finite distance >= 0 (got " << detection.alert_distance << ")";
   else if (!(overlap_correction >= 0.0 && overlap_correction <= 1.0))
     msg << "overlap_correction must be in [0, 1] (got " << overlap_correction << ")";
+  else if (overlap_removal == OverlapRemoval::projection && gap_term != GapTerm::positive)
+    msg << "overlap_removal = projection needs the positive gap term (the signed one removes overlaps itself)";
   else if (!(alert_velocity_factor >= 0.0) || !std::isfinite(alert_velocity_factor))
     msg << "alert_velocity_factor must be a finite number >= 0 (got " << alert_velocity_factor << ")";
   else if (!(detection.parallel_tolerance >= 0.0 && detection.parallel_tolerance < 1.5707963267948966))
@@ -401,6 +403,9 @@ void Simulation::build_contact_operator(int d) {
   const int columns = d * nc;
   const double gap_rate = 1.0 / (options_.time_step * options_.theta);
   const bool signed_gap = options_.gap_term == GapTerm::signed_gap;
+  // The velocity term's push-out; with OverlapRemoval::projection, none (positions are
+  // corrected after the step instead, project_overlaps()).
+  const double push_out = options_.overlap_removal == OverlapRemoval::velocity ? options_.overlap_correction : 0.0;
   if (H_.rows() != unknowns_ || H_.cols() != columns) H_.resize(unknowns_, columns);
   H_.resizeNonZeros(6 * static_cast<Eigen::Index>(columns));
   int* outer = H_.outerIndexPtr();
@@ -423,7 +428,7 @@ void Simulation::build_contact_operator(int d) {
       // positive law: an overlap is only kept from growing, or removed by the fraction
       // overlap_correction per step (a small Baumgarte term); signed: removed in one step.
       const double g = contacts_.gap[a];
-      const double gap = signed_gap ? g : std::max(g, 0.0) + options_.overlap_correction * std::min(g, 0.0);
+      const double gap = signed_gap ? g : std::max(g, 0.0) + push_out * std::min(g, 0.0);
       double known = c == 0 ? gap * gap_rate : 0.0;
       for (int s = first, e = 0; e < 2; ++e, s = 1 - s) {
         const int b = body[s];
@@ -475,6 +480,106 @@ void Simulation::update_state(const Vector& r, int d) {
     contacts_.rn[a] = r[d * a];
     contacts_.rt[a] = d == 2 ? r[d * a + 1] : 0.0;
   }
+}
+
+// OverlapRemoval::projection (stepper.hpp), after update_state(): the predicted gap of
+// contact a over the step, linearised, is
+//   g+_a = g_a + h (H_N,a^T v_theta + k_a),   v_theta = (1 - theta) v- + theta v+ (§1),
+// k_a the imposed DOFs' part of w_N (w_N minus its gap term). The frictionless problem
+//   W_N lambda + q >= 0 _|_ lambda >= 0,  W_N = H_N^T M^-1 H_N,  q = max(g+, 0) + c min(g+, 0)
+// (c = overlap_correction) asks each predicted overlap to shrink by the fraction c, and
+// keeps open gaps from closing; the positions of the unknowns then move by
+// dx = M^-1 H_N lambda. H_N: the normal columns of H_ (its columns d a).
+void Simulation::project_overlaps(int d, StepReport& report) {
+  const int nc = contacts_.size();
+  const double h = options_.time_step, theta = options_.theta;
+  const double gap_rate = 1.0 / (h * theta);
+  const double c = options_.overlap_correction;
+  v_theta_.assign(unknowns_, 0.0);
+  const int nb = bodies_.size();
+  for (int b = 0; b < nb; ++b)
+    for (int k = 0; k < 3; ++k)
+      if (const int row = unknown_of_[3 * b + k]; row >= 0)
+        v_theta_[row] = (1.0 - theta) * v_start_[3 * b + k] + theta * dof_velocity(bodies_, b, k);
+
+  const int* outer = H_.outerIndexPtr();
+  const int* inner = H_.innerIndexPtr();
+  const double* values = H_.valuePtr();
+  projection_w_.resize(nc);
+  int overlaps = 0;
+  for (int a = 0; a < nc; ++a) {
+    const int col = d * a;
+    double un = 0.0;
+    for (int p = outer[col]; p < outer[col + 1]; ++p) un += values[p] * v_theta_[inner[p]];
+    const double g = contacts_.gap[a];
+    const double imposed = w_[col] - std::max(g, 0.0) * gap_rate;
+    const double predicted = g + h * (un + imposed);
+    if (predicted < 0.0) ++overlaps;
+    projection_w_[a] = std::max(predicted, 0.0) + c * std::min(predicted, 0.0);
+  }
+  report.projected_overlaps = overlaps;
+  report.projection_status = SolverStatus::converged;
+  if (overlaps == 0) return;
+
+  // H_N and the normal-only problem (d = 1, mu = 0), through the step's assembler.
+  if (d == 1) {
+    H_normal_ = H_;
+  } else {
+    H_normal_.resize(unknowns_, nc);
+    H_normal_.resizeNonZeros(H_.nonZeros());
+    int* outer_n = H_normal_.outerIndexPtr();
+    int* inner_n = H_normal_.innerIndexPtr();
+    double* values_n = H_normal_.valuePtr();
+    int nnz = 0;
+    outer_n[0] = 0;
+    for (int a = 0; a < nc; ++a) {
+      for (int p = outer[d * a]; p < outer[d * a + 1]; ++p) {
+        inner_n[nnz] = inner[p];
+        values_n[nnz] = values[p];
+        ++nnz;
+      }
+      outer_n[a + 1] = nnz;
+    }
+    H_normal_.resizeNonZeros(nnz);
+  }
+  const bool own_solver = entry_->supports_1d;
+  const SolverEntry* entry = own_solver ? entry_ : find_solver("nsgs");
+  if (!own_solver && !projection_solver_) projection_solver_ = entry->make();
+  Solver& solver = own_solver ? *solver_ : *projection_solver_;
+  projection_problem_.dimension = 1;
+  projection_problem_.mu = Vector::Zero(nc);
+  zero_force_.setZero(unknowns_);
+  const bool factored = entry->uses_factors && solve_options_.nsgs.use_factors;
+  bool assembled = factored ? assembler_.assemble_free_velocity(H_normal_, zero_force_, projection_w_, projection_problem_.q)
+                            : assembler_.assemble(H_normal_, zero_force_, projection_w_, projection_problem_.W,
+                                                  projection_problem_.q);
+  if (factored) {
+    projection_problem_.W.resize(0, 0);
+    assembled = assembled && assembler_.factor(H_normal_, projection_problem_.factors);
+  } else {
+    projection_problem_.factors = DelassusFactors{};
+  }
+  if (!assembled) {
+    report.projection_status = SolverStatus::linear_solve_failed;
+    return;
+  }
+  projection_options_ = options_.solver_options;
+  projection_options_.warm_start.resize(0);  // lambda from 0: the overlaps left are small
+  const SolverReport solved = solver.solve(projection_problem_, projection_options_, projection_solution_);
+  report.projection_status = solved.status;
+  const Vector& lambda = projection_solution_.r;
+  if (lambda.size() != nc || !lambda.allFinite()) return;
+
+  generalised_impulse_.assign(unknowns_, 0.0);
+  const int* outer_n = H_normal_.outerIndexPtr();
+  const int* inner_n = H_normal_.innerIndexPtr();
+  const double* values_n = H_normal_.valuePtr();
+  for (int a = 0; a < nc; ++a)
+    for (int p = outer_n[a]; p < outer_n[a + 1]; ++p) generalised_impulse_[inner_n[p]] += values_n[p] * lambda[a];
+  for (int b = 0; b < nb; ++b)
+    for (int k = 0; k < 3; ++k)
+      if (const int row = unknown_of_[3 * b + k]; row >= 0)
+        dof_position(bodies_, b, k) += inverse_mass_[row] * generalised_impulse_[row];
 }
 
 StepReport Simulation::advance() {
@@ -559,6 +664,9 @@ StepReport Simulation::advance() {
 
   start = Clock::now();
   update_state(solution_.r, d);
+  if (nc > 0 && options_.overlap_removal == OverlapRemoval::projection && options_.overlap_correction > 0.0 &&
+      report.solver.status != SolverStatus::linear_solve_failed)
+    project_overlaps(d, report);
   time_ += options_.time_step;
   ++step_;
   report.step = step_;

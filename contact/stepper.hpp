@@ -79,6 +79,21 @@ SolverOptions time_stepping_solver_options();
 //             with theta = 1 (or close to it).
 enum class GapTerm : std::uint8_t { positive, signed_gap };
 
+// How the positive gap term removes overlaps (StepOptions::overlap_correction is the
+// fraction of an overlap removed per step in both):
+//   velocity:   a separation speed overlap_correction |g| / (h theta) in w_N (a Baumgarte
+//               term). It enters the frictional problem and the velocities: the push-out
+//               is kinetic energy that the scheme with theta = 0.5 does not damp.
+//   projection: w_N keeps max(g, 0) / (h theta) only; after the step, the positions (not
+//               the velocities) are moved by dx = M^-1 H_N lambda, lambda >= 0 the
+//               impulses of the frictionless problem
+//                 g+ + H_N^T dx >= (1 - overlap_correction) min(g+, 0)  _|_  lambda >= 0
+//               on the step's contacts, g+ = g + h u_N(theta) their predicted gaps
+//               (post-stabilisation, Cline and Pai 2003). No velocity is changed: the
+//               frictional problem sees no push-out. Solved by the step's backend when it
+//               takes normal-only problems, by nsgs otherwise.
+enum class OverlapRemoval : std::uint8_t { velocity, projection };
+
 struct StepOptions {
   double time_step = 2e-4;                        // h (s), > 0
   double theta = 0.5;                             // theta of the scheme, in [0.5, 1]
@@ -89,6 +104,7 @@ struct StepOptions {
   // (0: overlaps are kept from growing only; the separation speed it adds is
   // overlap_correction |g| / (h theta)).
   double overlap_correction = 0.0;
+  OverlapRemoval overlap_removal = OverlapRemoval::velocity;
   DetectionOptions detection;                     // alert distance (m): set it, the default 0 is only
                                                   // safe for resting scenes (use ~ v_max h or a fraction of R)
   // Each step detects with max(detection.alert_distance, alert_velocity_factor h v_max),
@@ -129,7 +145,11 @@ struct StepReport {
   double detection_seconds = 0.0;
   double assembly_seconds = 0.0;   // H, free velocities, q, W
   double solve_seconds = 0.0;      // the backend and the warm start
-  double update_seconds = 0.0;     // v+, x+, impulses stored
+  double update_seconds = 0.0;     // v+, x+, impulses stored (and the overlap projection)
+  // OverlapRemoval::projection: the predicted overlaps it saw (contacts with g+ < 0) and
+  // the status of its frictionless solve (converged when there was nothing to do).
+  int projected_overlaps = 0;
+  SolverStatus projection_status = SolverStatus::converged;
 
   double seconds() const { return detection_seconds + assembly_seconds + solve_seconds + update_seconds; }
 };
@@ -228,6 +248,7 @@ class Simulation {
   void build_contact_operator(int dimension);
   void build_mass_matrix();
   void update_state(const Vector& r, int dimension);
+  void project_overlaps(int dimension, StepReport& report);
   void remember_impulses();
   void recall_impulses();
 
@@ -256,6 +277,15 @@ class Simulation {
   std::vector<double> inverse_mass_;   // per unknown
   std::vector<double> contact_mu_;     // per contact
   std::vector<double> generalised_impulse_;  // H r, per unknown
+  // OverlapRemoval::projection (project_overlaps()):
+  std::vector<double> v_theta_;        // (1 - theta) v- + theta v+, per unknown
+  Vector projection_w_;                // its q: max(g+, 0) + c min(g+, 0), per contact
+  Vector zero_force_;                  // 0, per unknown (the problem has no f)
+  SparseMatrix H_normal_;              // the normal columns of H_ (unknowns x nc)
+  LocalProblem projection_problem_;    // d = 1, mu = 0
+  Solution projection_solution_;
+  SolverOptions projection_options_;
+  std::unique_ptr<Solver> projection_solver_;  // nsgs, when the step's backend has no d = 1
   int unknowns_ = 0;
   bool mass_current_ = false;          // M_ and its factorisation match inverse_mass_
   SparseMatrix M_, H_;

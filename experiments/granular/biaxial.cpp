@@ -92,6 +92,7 @@ BiaxialParameters BiaxialParameters::from_config(Config& c) {
   p.anderson_memory = c.integer("anderson_memory", p.anderson_memory);
   p.alert_fraction = c.real("alert_fraction", p.alert_fraction);
   p.overlap_correction = c.real("overlap_correction", p.overlap_correction);
+  p.overlap_removal = c.text("overlap_removal", p.overlap_removal);
   p.wall_mass_ratio = c.real("wall_mass_ratio", p.wall_mass_ratio);
   p.compaction_inertia_number = c.real("compaction_inertia_number", p.compaction_inertia_number);
   p.compaction_kinetic_ratio = c.real("compaction_kinetic_ratio", p.compaction_kinetic_ratio);
@@ -134,6 +135,8 @@ std::string BiaxialParameters::validate() const {
   else if (!(mu_particles >= 0.0) || !(mu_walls >= 0.0)) m << "mu_particles and mu_walls must be >= 0";
   else if (!(theta >= 0.5 && theta <= 1.0)) m << "theta must be in [0.5, 1] (got " << theta << ")";
   else if (!(overlap_correction >= 0.0 && overlap_correction <= 1.0)) m << "overlap_correction must be in [0, 1]";
+  else if (overlap_removal != "velocity" && overlap_removal != "projection")
+    m << "overlap_removal must be velocity or projection (got '" << overlap_removal << "')";
   else if (!find_solver(solver)) m << "solver: unknown backend '" << solver << "' (known: " << solver_names() << ")";
   else if (fallback_solver != "none" && !find_solver(fallback_solver))
     m << "fallback_solver: unknown backend '" << fallback_solver << "' (known: none, " << solver_names() << ")";
@@ -239,6 +242,7 @@ StepOptions biaxial_step_options(const BiaxialParameters& p) {
   o.gravity_on = false;
   o.detection.alert_distance = p.alert_fraction * p.r_min;
   o.overlap_correction = p.overlap_correction;
+  o.overlap_removal = p.overlap_removal == "projection" ? OverlapRemoval::projection : OverlapRemoval::velocity;
   o.solver = p.solver;
   o.fallback_solver = p.fallback_solver == "none" ? std::string() : p.fallback_solver;
   o.solver_options.tolerance = p.tolerance;

@@ -66,6 +66,7 @@ struct BiaxialParameters {
   int anderson_memory = 2;
   double alert_fraction = 0.2;         // alert distance / r_min
   double overlap_correction = 0.05;    // fraction of an overlap removed per step (StepOptions)
+  std::string overlap_removal = "velocity";  // how: velocity | projection (StepOptions::overlap_removal)
   double wall_mass_ratio = 1.0;        // wall mass / (mean particle mass * sqrt(N))
   // Compaction: stop when, at a check, E_kin < kinetic_ratio * sigma0 * V, the solid
   // fraction changed by less than fraction_change (relative) since the last check, and

@@ -347,6 +347,58 @@ TEST_CASE("the positive gap term keeps an overlap; the signed one with theta = 1
     CHECK(std::abs(sim.bodies().y[disk] - R) < 1e-12 * R);
     CHECK(sim.bodies().vy[disk] == Approx(overlap / options.time_step).epsilon(1e-9));
   }
+  SECTION("positive, a velocity push-out of half the overlap per step") {
+    options.overlap_correction = 0.5;
+    Simulation sim(bodies, options);
+    sim.step();
+    // u_N = c |g| / (h theta): the push-out is a velocity, kept after the step.
+    CHECK(sim.bodies().vy[disk] == Approx(0.5 * overlap / (options.time_step * options.theta)).epsilon(1e-9));
+  }
+  SECTION("positive, a projection of half the overlap per step: positions move, velocities do not") {
+    options.overlap_correction = 0.5;
+    options.overlap_removal = OverlapRemoval::projection;
+    Simulation sim(bodies, options);
+    double expected = overlap;
+    for (int n = 0; n < 10; ++n) {
+      const StepReport report = sim.step();
+      CHECK(report.projected_overlaps == 1);
+      CHECK(report.projection_status == SolverStatus::converged);
+      expected *= 0.5;
+      CHECK(std::abs(sim.bodies().y[disk] - (R - expected)) < 1e-6 * overlap);
+      CHECK(std::abs(sim.bodies().vy[disk]) < 1e-12);
+    }
+  }
+}
+
+TEST_CASE("the overlap projection moves two overlapping disks apart by their masses", "[physics]") {
+  // Disks of masses m and 3 m overlapping by delta, no gravity, at rest: the projection
+  // of the whole overlap (c = 1) moves them apart by 3/4 delta and 1/4 delta, momentum
+  // and velocities untouched; the general path and the nsgs fallback (lemke has no d = 1)
+  // give the same positions.
+  const double R = 0.01, delta = 1e-5;
+  Bodies bodies;
+  const int light = bodies.add_disk(0.0, 0.0, R, 1000.0);
+  const int heavy = bodies.add_disk(2.0 * R - delta, 0.0, R * std::sqrt(3.0), 1000.0);
+  bodies.x[heavy] = R + R * std::sqrt(3.0) - delta;
+  StepOptions options;
+  options.gravity_on = false;
+  options.detection.alert_distance = 0.1 * R;
+  options.solver_options.tolerance = 1e-12;
+  options.overlap_correction = 1.0;
+  options.overlap_removal = OverlapRemoval::projection;
+  const std::string solver = GENERATE(std::string("nsgs"), std::string("lemke"));
+  options.solver = solver;
+  Simulation sim(bodies, options);
+  const StepReport report = sim.step();
+  REQUIRE(report.contacts == 1);
+  CHECK(report.projected_overlaps == 1);
+  const double moved_light = bodies.x[light] - sim.bodies().x[light];
+  const double moved_heavy = sim.bodies().x[heavy] - bodies.x[heavy];
+  CHECK(moved_light == Approx(0.75 * delta).epsilon(1e-9));
+  CHECK(moved_heavy == Approx(0.25 * delta).epsilon(1e-9));
+  CHECK(sim.bodies().vx[light] == 0.0);
+  CHECK(sim.bodies().vx[heavy] == 0.0);
+  CHECK(std::abs(sim.bodies().y[light]) < 1e-15);
 }
 
 TEST_CASE("with the signed gap term and theta = 0.5 a plastic impact rebounds two steps later", "[physics]") {

@@ -86,6 +86,27 @@ struct EditFile {
 
 }  // namespace
 
+TEST_CASE("a snapshot keeps the overlap removal",
+          "[snapshot]") {
+  StepOptions options = mixed_options();
+  options.overlap_correction = 0.2;
+  options.overlap_removal = OverlapRemoval::projection;
+  Simulation sim(mixed_packing(), options);
+  for (int n = 0; n < 20; ++n) sim.step();
+  test::TempDir dir;
+  const std::string path = dir.file("state.h5");
+  write_snapshot(path, sim, {});
+  {
+    const Snapshot snapshot = read_snapshot(path);
+    CHECK(snapshot.simulation.options().overlap_removal == OverlapRemoval::projection);
+    CHECK(snapshot.simulation.options().overlap_correction == 0.2);
+  }
+  options.overlap_removal = OverlapRemoval::velocity;
+  Simulation plain(mixed_packing(), options);
+  write_snapshot(path, plain, {});
+  CHECK(read_snapshot(path).simulation.options().overlap_removal == OverlapRemoval::velocity);
+}
+
 TEST_CASE("a snapshot round-trips state, contacts, options, history and metadata", "[snapshot]") {
   StepOptions options = mixed_options();
   options.theta = 0.6;

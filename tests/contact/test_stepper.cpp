@@ -73,6 +73,11 @@ TEST_CASE("StepOptions::validate accepts the defaults and names what is wrong", 
   CHECK_THAT(message([](StepOptions& o) { o.solver_options.tolerance = -1.0; }), Catch::Contains("solver_options: tolerance"));
   CHECK_THAT(message([](StepOptions& o) { o.friction.mu[1] = 0.3; }), Catch::Contains("symmetric"));
   CHECK_THAT(message([](StepOptions& o) { o.friction.set(0, 0, -0.1); }), Catch::Contains("friction: mu(0, 0)"));
+  CHECK_THAT(message([](StepOptions& o) {
+               o.overlap_removal = OverlapRemoval::projection;
+               o.gap_term = GapTerm::signed_gap;
+             }),
+             Catch::Contains("overlap_removal = projection needs the positive gap term"));
 }
 
 TEST_CASE("FrictionTable::set keeps the table symmetric and grows it", "[stepper]") {
