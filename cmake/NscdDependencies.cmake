@@ -10,6 +10,11 @@ endmacro()
 find_package(Eigen3 3.4 QUIET NO_MODULE)
 nscd_require(Eigen3_FOUND "Eigen 3.4" libeigen3-dev)
 
+# OpenMP (GCC's libgomp, part of the compiler): the threads inside one solve or step
+# (SolverOptions::threads, StepOptions::threads).
+find_package(OpenMP QUIET COMPONENTS CXX)
+nscd_require(OpenMP_CXX_FOUND "OpenMP for C++ (GCC's libgomp)" build-essential)
+
 find_package(HDF5 QUIET COMPONENTS C)
 nscd_require(HDF5_FOUND "HDF5 (C library)" libhdf5-dev)
 

@@ -5,5 +5,5 @@ add_library(nscd_contact ${NSCD_CONTACT_SOURCES})
 nscd_library(nscd_contact engine)
 target_link_libraries(nscd_contact
   PUBLIC nscd_solvers nscd_fclib
-  PRIVATE nscd_hdf5)
+  PRIVATE nscd_hdf5 OpenMP::OpenMP_CXX)
 nscd_public_headers(contact bodies.hpp contacts.hpp detection.hpp geometry.hpp stepper.hpp snapshot.hpp)

@@ -1,6 +1,7 @@
 #include "contact/detection.hpp"
 
 #include "contact/geometry.hpp"
+#include "formulation/parallel.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -179,7 +180,7 @@ class NarrowPhase {
 
 }  // namespace
 
-void ContactDetector::detect(const Bodies& bodies, const DetectionOptions& options, Contacts& out) {
+void ContactDetector::detect(const Bodies& bodies, const DetectionOptions& options, Contacts& out, int threads) {
   out.clear();
   stats_ = {};
   const int n = bodies.size();
@@ -232,28 +233,69 @@ void ContactDetector::detect(const Bodies& bodies, const DetectionOptions& optio
   for (int c = nx * ny; c > 0; --c) cell_start_[c] = cell_start_[c - 1];  // undo the fill's shift
   cell_start_[0] = 0;
 
-  NarrowPhase narrow(bodies, axis_x_.data(), axis_y_.data(), options, out);
+  // The partners of particle p (higher-index particles of the 3 x 3 cells around its
+  // own, then the walls, in increasing index) through the narrow phase.
   const int* cell_start = cell_start_.data();
   const int* cell_items = cell_items_.data();
-  for (int p = 0; p < np; ++p) {
+  const auto scan = [&](int p, std::vector<int>& partners, NarrowPhase& narrow, long long& pairs) {
     const int i = particles_[p];
     const int cx = body_cell_[p] % nx, cy = body_cell_[p] / nx;
     const int x_lo = std::max(cx - 1, 0), x_hi = std::min(cx + 1, nx - 1);
-    partners_.clear();
+    partners.clear();
     for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, ny - 1); ++y) {
       // Cells x_lo .. x_hi of row y are contiguous in cell_items.
       const int* first = cell_items + cell_start[y * nx + x_lo];
       const int* last = cell_items + cell_start[y * nx + x_hi + 1];
       for (const int* q = first; q != last; ++q)
-        if (*q > i) partners_.push_back(*q);
+        if (*q > i) partners.push_back(*q);
     }
-    partners_.insert(partners_.end(), walls_.begin(), walls_.end());
-    std::sort(partners_.begin(), partners_.end());
-    for (const int j : partners_) {
+    partners.insert(partners.end(), walls_.begin(), walls_.end());
+    std::sort(partners.begin(), partners.end());
+    for (const int j : partners) {
       if (both_imposed(bodies, i, j)) continue;
-      ++stats_.candidate_pairs;
+      ++pairs;
       narrow.test(i, j);
     }
+  };
+  threads = thread_count(threads);
+  const int chunks = threads > 1 && np >= 1024 ? threads : 1;
+  if (chunks == 1) {
+    NarrowPhase narrow(bodies, axis_x_.data(), axis_y_.data(), options, out);
+    for (int p = 0; p < np; ++p) scan(p, partners_, narrow, stats_.candidate_pairs);
+    return;
+  }
+  // In parallel: chunk t takes the particles [np t / chunks, np (t + 1) / chunks) into its
+  // own list; the lists are appended in chunk order (group indices shifted), so the
+  // contacts are those of the serial loop, in its order, for any number of chunks.
+  chunk_contacts_.resize(chunks);
+  chunk_partners_.resize(chunks);
+  chunk_pairs_.assign(chunks, 0);
+#pragma omp parallel for schedule(static, 1) num_threads(chunks)
+  for (int t = 0; t < chunks; ++t) {
+    Contacts& found = chunk_contacts_[t];
+    found.clear();
+    NarrowPhase narrow(bodies, axis_x_.data(), axis_y_.data(), options, found);
+    const int begin = static_cast<int>(static_cast<long long>(np) * t / chunks);
+    const int end = static_cast<int>(static_cast<long long>(np) * (t + 1) / chunks);
+    for (int p = begin; p < end; ++p) scan(p, chunk_partners_[t], narrow, chunk_pairs_[t]);
+  }
+  for (int t = 0; t < chunks; ++t) {
+    const Contacts& found = chunk_contacts_[t];
+    const int offset = out.size();
+    const auto append = [](auto& to, const auto& from) { to.insert(to.end(), from.begin(), from.end()); };
+    append(out.body_i, found.body_i);
+    append(out.body_j, found.body_j);
+    append(out.px, found.px);
+    append(out.py, found.py);
+    append(out.nx, found.nx);
+    append(out.ny, found.ny);
+    append(out.gap, found.gap);
+    append(out.type, found.type);
+    append(out.key, found.key);
+    append(out.rn, found.rn);
+    append(out.rt, found.rt);
+    for (const int g : found.group) out.group.push_back(g + offset);
+    stats_.candidate_pairs += chunk_pairs_[t];
   }
 }
 

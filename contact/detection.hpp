@@ -53,7 +53,9 @@ class ContactDetector {
   // Finds every contact of `bodies` (gap < alert distance) into `out` (cleared first;
   // impulses zero). Body pairs of two walls, or of two bodies with all DOFs imposed,
   // are skipped. Contacts are ordered by (body_i, body_j, feature); i > j is not implied.
-  void detect(const Bodies& bodies, const DetectionOptions& options, Contacts& out);
+  // threads: the narrow phase in parallel over chunks of particles (0 = all cores); the
+  // contacts are the same, in the same order, for any thread count.
+  void detect(const Bodies& bodies, const DetectionOptions& options, Contacts& out, int threads = 1);
   const DetectionStats& stats() const { return stats_; }
 
  private:
@@ -63,6 +65,9 @@ class ContactDetector {
   std::vector<int> particles_, walls_;                     // body indices by kind
   std::vector<int> partners_;                              // bodies j tested against the current i
   std::vector<double> axis_x_, axis_y_;                    // each body's unit core axis
+  std::vector<Contacts> chunk_contacts_;                   // parallel detection: each chunk's contacts,
+  std::vector<std::vector<int>> chunk_partners_;           // partners
+  std::vector<long long> chunk_pairs_;                     // and candidate pairs
 };
 
 // Reference: every pair by brute force, same narrow phase. For tests.

@@ -216,6 +216,7 @@ void write_contents(const Writer& out, const Simulation& simulation, const Metad
   out.number("/options/nsgs_relaxation", s.nsgs.relaxation);
   out.number("/options/nsgs_sweep", static_cast<int>(s.nsgs.sweep));
   out.number("/options/nsgs_seed", s.nsgs.seed);
+  out.number("/options/nsgs_domains", s.nsgs.domains);
   out.number("/options/nsgs_local_max_iterations", s.nsgs.local_max_iterations);
   out.number("/options/nsgs_skip_after", s.nsgs.skip_after);
   out.number("/options/nsgs_revisit_every", s.nsgs.revisit_every);
@@ -448,8 +449,11 @@ StepOptions read_options(const Reader& in) {
   s.time_limit = in.number<double>("/options/time_limit");
   s.check_every = static_cast<int>(in.integer("/options/check_every", 1, kLargestInt));
   s.nsgs.relaxation = in.number<double>("/options/nsgs_relaxation");
-  s.nsgs.sweep = static_cast<SweepOrder>(in.integer("/options/nsgs_sweep", 0, 3));
+  s.nsgs.sweep = static_cast<SweepOrder>(in.integer("/options/nsgs_sweep", 0, 5));
   s.nsgs.seed = in.number<std::uint64_t>("/options/nsgs_seed");
+  // Absent in snapshots written before the domain sweep: its default.
+  if (in.exists("/options/nsgs_domains"))
+    s.nsgs.domains = static_cast<int>(in.integer("/options/nsgs_domains", 1, kLargestInt));
   s.nsgs.local_max_iterations = static_cast<int>(in.integer("/options/nsgs_local_max_iterations", 1, kLargestInt));
   s.nsgs.skip_after = static_cast<int>(in.integer("/options/nsgs_skip_after", 0, kLargestInt));
   s.nsgs.revisit_every = static_cast<int>(in.integer("/options/nsgs_revisit_every", 1, kLargestInt));

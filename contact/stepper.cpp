@@ -131,6 +131,8 @@ std::string StepOptions::validate() const {
     msg << "solver: " << solver << " does not take 2D problems";
   else if (!fallback_solver.empty() && find_solver(fallback_solver) == nullptr)
     msg << "fallback_solver: unknown backend '" << fallback_solver << "' (known: " << solver_names() << ")";
+  else if (threads < 0)
+    msg << "threads must be >= 0 (0: all cores; got " << threads << ")";
   else if (fallback_max_iterations < 1)
     msg << "fallback_max_iterations must be >= 1 (got " << fallback_max_iterations << ")";
   else if (const std::string s = solver_options.validate(); !s.empty())
@@ -265,6 +267,7 @@ void Simulation::choose_solver() {
   fallback_entry_ = options_.fallback_solver.empty() ? nullptr : find_solver(options_.fallback_solver);
   fallback_ = fallback_entry_ != nullptr ? fallback_entry_->make() : nullptr;
   solve_options_ = options_.solver_options;
+  solve_options_.threads = options_.threads;
 }
 
 StepReport Simulation::step() {
@@ -278,7 +281,7 @@ StepReport Simulation::step() {
                                   std::abs(bodies_.omega[b]) * (bodies_.half_length[b] + bodies_.radius[b]));
     detection.alert_distance = std::max(detection.alert_distance, options_.alert_velocity_factor * options_.time_step * v_max);
   }
-  detector_.detect(bodies_, detection, contacts_);
+  detector_.detect(bodies_, detection, contacts_, options_.threads);
   recall_impulses();
   const double detection_seconds = seconds_since(start);
   StepReport report = advance();

@@ -127,6 +127,11 @@ struct StepOptions {
   // assembled only when asked for (local_problem(), dump_step()), unless this is true.
   // The steps are the same either way (those iterates never read W).
   bool assemble_delassus = false;
+  // Threads of a step (OpenMP): detection, assembly and the solve (it replaces
+  // solver_options.threads). 0 = all that OpenMP gives (OMP_NUM_THREADS, else the
+  // machine's cores). The steps do not depend on it (bit for bit), so it is not part of
+  // a checkpoint: a resumed run takes the threads it is given.
+  int threads = 0;                                // >= 0
 
   // Empty if valid, else one line naming the option and what is wrong.
   std::string validate() const;

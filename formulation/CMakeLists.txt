@@ -6,7 +6,7 @@ add_library(nscd_formulation ${NSCD_FORMULATION_SOURCES})
 nscd_library(nscd_formulation formulation)
 target_link_libraries(nscd_formulation
   PUBLIC Eigen3::Eigen
-  PRIVATE nscd_suitesparse)
+  PRIVATE nscd_suitesparse OpenMP::OpenMP_CXX)
 nscd_public_headers(formulation problem.hpp error.hpp delassus.hpp lcp.hpp block_matrix.hpp cone.hpp)
 
 add_library(nscd_fclib fclib.cpp)

@@ -1,5 +1,7 @@
 #include "formulation/block_matrix.hpp"
 
+#include "formulation/parallel.hpp"
+
 #include <algorithm>
 #include <stdexcept>
 
@@ -58,8 +60,10 @@ BlockSparseMatrix BlockSparseMatrix::from_sparse(const SparseMatrix& W, int d) {
   return B;
 }
 
-void BlockSparseMatrix::multiply(const double* x, double* y) const {
+void BlockSparseMatrix::multiply(const double* x, double* y, int threads) const {
   const int d = dimension, dd = d * d;
+  threads = thread_count(threads);
+#pragma omp parallel for schedule(static, 256) num_threads(threads) if (threads > 1 && block_rows > 1024)
   for (int a = 0; a < block_rows; ++a) {
     double acc[3] = {0.0, 0.0, 0.0};
     for (int k = row_start[a]; k < row_start[a + 1]; ++k) {

@@ -22,8 +22,10 @@ struct BlockSparseMatrix {
   static BlockSparseMatrix from_sparse(const SparseMatrix& W, int d);
 
   int blocks() const { return static_cast<int>(column.size()); }
-  // y = W x (x, y of length d * nc; y must not alias x).
-  void multiply(const double* x, double* y) const;
+  // y = W x (x, y of length d * nc; y must not alias x), block rows split over
+  // `threads` threads (0 = all cores): each entry of y is one thread's sum, the same
+  // bits for any thread count.
+  void multiply(const double* x, double* y, int threads = 1) const;
   // Bytes of W read by one pass over all blocks (values, columns, row starts).
   std::size_t bytes() const;
 };

@@ -1,35 +1,68 @@
 #include "formulation/error.hpp"
 
 #include "formulation/cone.hpp"
+#include "formulation/parallel.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 namespace nscd {
 
 namespace {
 
+// ||F_a||^2 of contact a (formulation.md §4).
 template <int D>
-NaturalMap natural_map_fixed(const Vector& mu, const Vector& r, const Vector& u) {
-  NaturalMap out;
+double natural_map_contact(const double* ra, const double* ua, double mu) {
+  double ut = (D == 1) ? 0.0 : (D == 2) ? std::abs(ua[1]) : std::hypot(ua[1], ua[D - 1]);
+  // z = r - (u + s), s = (mu ||u_T||, 0, ...)
+  double z[D];
+  z[0] = ra[0] - (ua[0] + mu * ut);
+  for (int k = 1; k < D; ++k) z[k] = ra[k] - ua[k];
+  friction_cone_projection<D>(z, mu);
+  double sq = 0.0;
+  for (int k = 0; k < D; ++k) {
+    const double fk = ra[k] - z[k];
+    sq += fk * fk;
+  }
+  return sq;
+}
+
+// Blocks of kSumBlock contacts, each summed left to right, the block sums added in
+// block order (formulation/parallel.hpp): the same bits on any number of threads.
+template <int D>
+NaturalMap natural_map_fixed(const Vector& mu, const Vector& r, const Vector& u, int threads) {
   const int nc = static_cast<int>(mu.size());
-  for (int a = 0; a < nc; ++a) {
-    const double* ra = r.data() + D * a;
-    const double* ua = u.data() + D * a;
-    double ut = (D == 1) ? 0.0 : (D == 2) ? std::abs(ua[1]) : std::hypot(ua[1], ua[D - 1]);
-    // z = r - (u + s), s = (mu ||u_T||, 0, ...)
-    double z[D];
-    z[0] = ra[0] - (ua[0] + mu[a] * ut);
-    for (int k = 1; k < D; ++k) z[k] = ra[k] - ua[k];
-    friction_cone_projection<D>(z, mu[a]);
-    double sq = 0.0;
-    for (int k = 0; k < D; ++k) {
-      const double fk = ra[k] - z[k];
-      sq += fk * fk;
+  const int blocks = std::max(1, (nc + kSumBlock - 1) / kSumBlock);
+  struct Partial {
+    double squared_norm = 0.0, max_contact = 0.0;
+  };
+  Partial small[256];  // up to 524288 contacts without an allocation
+  std::vector<Partial> large;
+  Partial* partial = small;
+  if (blocks > 256) {
+    large.resize(blocks);
+    partial = large.data();
+  }
+  const double* rp = r.data();
+  const double* up = u.data();
+  const double* mp = mu.data();
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1 && blocks > 1)
+  for (int b = 0; b < blocks; ++b) {
+    Partial p;
+    const int end = std::min(nc, (b + 1) * kSumBlock);
+    for (int a = b * kSumBlock; a < end; ++a) {
+      const double sq = natural_map_contact<D>(rp + D * a, up + D * a, mp[a]);
+      p.squared_norm += sq;
+      p.max_contact = std::max(p.max_contact, std::sqrt(sq));
     }
-    out.squared_norm += sq;
-    out.max_contact = std::max(out.max_contact, std::sqrt(sq));
+    partial[b] = p;
+  }
+  NaturalMap out;
+  for (int b = 0; b < blocks; ++b) {
+    out.squared_norm += partial[b].squared_norm;
+    out.max_contact = std::max(out.max_contact, partial[b].max_contact);
   }
   return out;
 }
@@ -40,9 +73,10 @@ double normalise(double norm_f, double denominator) {
 
 }  // namespace
 
-NaturalMap natural_map_residual(int d, const Vector& mu, const Vector& r, const Vector& u) {
-  if (d == 1) return natural_map_fixed<1>(mu, r, u);
-  return d == 2 ? natural_map_fixed<2>(mu, r, u) : natural_map_fixed<3>(mu, r, u);
+NaturalMap natural_map_residual(int d, const Vector& mu, const Vector& r, const Vector& u, int threads) {
+  threads = thread_count(threads);
+  if (d == 1) return natural_map_fixed<1>(mu, r, u, threads);
+  return d == 2 ? natural_map_fixed<2>(mu, r, u, threads) : natural_map_fixed<3>(mu, r, u, threads);
 }
 
 Vector local_velocities(const LocalProblem& problem, const Vector& r) {
@@ -58,8 +92,8 @@ ErrorMeasure local_error(const LocalProblem& problem, const Vector& r) {
   return local_error(problem, r, u);
 }
 
-ErrorMeasure local_error(const LocalProblem& problem, const Vector& r, const Vector& u) {
-  const NaturalMap f = natural_map_residual(problem.dimension, problem.mu, r, u);
+ErrorMeasure local_error(const LocalProblem& problem, const Vector& r, const Vector& u, int threads) {
+  const NaturalMap f = natural_map_residual(problem.dimension, problem.mu, r, u, threads);
   ErrorMeasure out;
   const double denominator = std::max({problem.q.norm(), r.norm(), u.norm()});
   out.error = normalise(std::sqrt(f.squared_norm), denominator);

@@ -20,11 +20,13 @@ struct ErrorMeasure {
 
 // ||F(r)||_2^2 and max_a ||F_a||_2 for given r and u (no normalisation).
 // d: contact dimension (1 = normal only); mu: nc coefficients; r, u: d*nc.
+// threads: of the loop over contacts (0 = all cores); the sum is made of blocks of
+// 2048 contacts added in block order, so the result does not depend on it.
 struct NaturalMap {
   double squared_norm = 0.0;
   double max_contact = 0.0;
 };
-NaturalMap natural_map_residual(int d, const Vector& mu, const Vector& r, const Vector& u);
+NaturalMap natural_map_residual(int d, const Vector& mu, const Vector& r, const Vector& u, int threads = 1);
 
 // u = W r + q, or H^T (G r) + q when W is not assembled and the problem carries its
 // factors (LocalProblem::factors).
@@ -32,8 +34,9 @@ Vector local_velocities(const LocalProblem& problem, const Vector& r);
 
 // err for a local problem at r, with u = W r + q computed here (local_velocities).
 ErrorMeasure local_error(const LocalProblem& problem, const Vector& r);
-// err for a local problem at (r, u) as given (u is trusted to be W r + q).
-ErrorMeasure local_error(const LocalProblem& problem, const Vector& r, const Vector& u);
+// err for a local problem at (r, u) as given (u is trusted to be W r + q), on `threads`
+// threads (as natural_map_residual).
+ErrorMeasure local_error(const LocalProblem& problem, const Vector& r, const Vector& u, int threads = 1);
 
 // err for a global problem at (r, v): u = H^T v + w, and q_reduced = H^T M^-1 f + w
 // (from the Delassus assembly) in the normalisation; also the equation residual.

@@ -210,7 +210,9 @@ PYBIND11_MODULE(_nscd, m) {
       .value("forward", SweepOrder::forward)
       .value("backward", SweepOrder::backward)
       .value("symmetric", SweepOrder::symmetric)
-      .value("shuffled", SweepOrder::shuffled);
+      .value("shuffled", SweepOrder::shuffled)
+      .value("coloured", SweepOrder::coloured)
+      .value("domains", SweepOrder::domains);
   py::enum_<NsgsStepRule>(m, "NsgsStepRule")
       .value("exact", NsgsStepRule::exact)
       .value("spectral", NsgsStepRule::spectral)
@@ -225,6 +227,7 @@ PYBIND11_MODULE(_nscd, m) {
       .def_readwrite("relaxation", &O::Nsgs::relaxation)
       .def_readwrite("sweep", &O::Nsgs::sweep)
       .def_readwrite("seed", &O::Nsgs::seed)
+      .def_readwrite("domains", &O::Nsgs::domains)
       .def_readwrite("local_max_iterations", &O::Nsgs::local_max_iterations)
       .def_readwrite("skip_after", &O::Nsgs::skip_after)
       .def_readwrite("revisit_every", &O::Nsgs::revisit_every)
@@ -268,6 +271,7 @@ PYBIND11_MODULE(_nscd, m) {
       .def_readwrite("record_history", &O::record_history)
       .def_readwrite("verbosity", &O::verbosity)
       .def_readwrite("check_every", &O::check_every)
+      .def_readwrite("threads", &O::threads)
       .def_readwrite("nsgs", &O::nsgs)
       .def_readwrite("fb_newton", &O::fb_newton)
       .def_readwrite("lemke", &O::lemke)

@@ -7,7 +7,7 @@ add_library(nscd_solvers ${NSCD_SOLVERS_SOURCES})
 nscd_library(nscd_solvers solvers)
 target_link_libraries(nscd_solvers
   PUBLIC nscd_formulation
-  PRIVATE nscd_suitesparse)
+  PRIVATE nscd_suitesparse OpenMP::OpenMP_CXX)
 if(NSCD_WITH_NLOPT)
   target_link_libraries(nscd_solvers PRIVATE NLopt::nlopt)
   target_compile_definitions(nscd_solvers PRIVATE NSCD_WITH_NLOPT=1)

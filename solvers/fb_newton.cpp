@@ -291,8 +291,8 @@ void soc_fischer_burmeister(const double* x, const double* y, double* phi, doubl
 
 class SocFischerBurmeister {
  public:
-  SocFischerBurmeister(const LocalProblem& problem, const Vector& omega)
-      : problem_(problem), omega_(omega), W_(BlockSparseMatrix::from_sparse(problem.W, 3)) {
+  SocFischerBurmeister(const LocalProblem& problem, const Vector& omega, int threads)
+      : problem_(problem), omega_(omega), W_(BlockSparseMatrix::from_sparse(problem.W, 3)), threads_(threads) {
     const int nc = problem.contacts(), m = problem.size();
     std::vector<Triplet> triplets;
     triplets.reserve(9 * static_cast<std::size_t>(W_.blocks() + nc));
@@ -350,7 +350,7 @@ class SocFischerBurmeister {
 
  private:
   void velocities(const Vector& r) {
-    W_.multiply(r.data(), u_.data());
+    W_.multiply(r.data(), u_.data(), threads_);
     u_ += problem_.q;
   }
 
@@ -397,6 +397,7 @@ class SocFischerBurmeister {
   std::vector<int> block_entries_;     // 9 per block of W_: positions in jacobian_
   std::vector<int> diagonal_entries_;  // 9 per contact: positions of the diagonal block
   Vector u_;                           // W r + q
+  int threads_;                        // of W r (block rows)
 };
 
 // ---------------------------------------------------------------------------------
@@ -409,7 +410,12 @@ SolverReport newton_solve(Model& model, const LocalProblem& problem, const Solve
   const int m = problem.size(), n = model.unknowns();
 
   Vector r = options.warm_start.size() == m ? options.warm_start : Vector::Zero(m);
-  Vector u = problem.W * r + problem.q;
+  // u = W r + q by block rows over the threads (the same bits for any count).
+  const BlockSparseMatrix W_rows = BlockSparseMatrix::from_sparse(problem.W, problem.dimension);
+  const int threads = resolved_threads(options.threads);
+  Vector u(m);
+  W_rows.multiply(r.data(), u.data(), threads);
+  u += problem.q;
   Vector z(n), best_z(n), trial(n), phi(n), trial_phi(n), direction(n), rhs(n);
   model.unknowns_from(r, u, z);
   best_z = z;
@@ -418,9 +424,9 @@ SolverReport newton_solve(Model& model, const LocalProblem& problem, const Solve
   // err at z (r, u from z), keeping the best iterate; true when the solve must stop.
   auto evaluate = [&](int iteration) {
     model.impulses(z, r);
-    u.noalias() = problem.W * r;
+    W_rows.multiply(r.data(), u.data(), threads);
     u += problem.q;
-    error = local_error(problem, r, u).error;
+    error = local_error(problem, r, u, threads).error;
     if (error < best_error || !std::isfinite(best_error)) {
       best_error = error;
       best_z = z;
@@ -531,7 +537,7 @@ SolverReport FbNewtonSolver::solve(const LocalProblem& problem, const SolverOpti
     LcpFischerBurmeister model(problem, omega);
     return newton_solve(model, problem, options, solution, std::move(report));
   }
-  SocFischerBurmeister model(problem, omega);
+  SocFischerBurmeister model(problem, omega, resolved_threads(options.threads));
   return newton_solve(model, problem, options, solution, std::move(report));
 }
 

@@ -21,17 +21,26 @@
 // size of the velocity changes W_aa dr_a; kappa calibrates the estimate against the
 // last evaluation (made after the first sweep, whenever the estimate has fallen a
 // decade since, and after 25 % more sweeps). The best iterate is kept and returned.
+//
+// Threads (SolverOptions::threads): the coloured sweep (SweepOrder::coloured, Colouring
+// below) updates the contacts of one colour in parallel, a multi-colour Gauss-Seidel as
+// in LMGC90's OpenMP NLGS; u = W r + q of the evaluations and the error are computed in
+// parallel too. The other orders sweep on one thread. Results never depend on the thread
+// count: updates inside a colour are independent, and every sum is made of fixed blocks.
 
 #include "formulation/block_matrix.hpp"
 #include "formulation/error.hpp"
+#include "formulation/parallel.hpp"
 #include "solvers/backends.hpp"
 #include "solvers/contact_local_solve.hpp"
 #include "solvers/monitor.hpp"
 
 #include <algorithm>
+#include <cstdint>
 #include <memory>
 #include <numeric>
 #include <random>
+#include <type_traits>
 
 namespace nscd {
 
@@ -71,9 +80,9 @@ struct BlockRows {
   void restart(const double*) {}
   void prefetch(int) const {}
   Vector* velocity() { return nullptr; }  // no state besides r
-  // u = W r + q.
-  void velocities(const double* r, const Vector& q, Vector& u) {
-    W.multiply(r, u.data());
+  // u = W r + q, block rows over `threads` threads (the same bits for any count).
+  void velocities(const double* r, const Vector& q, Vector& u, int threads) {
+    W.multiply(r, u.data(), threads);
     u += q;
   }
 };
@@ -159,7 +168,7 @@ struct Factored {
   // v = G r from scratch.
   void restart(const double* r) { factor_velocity(G, r, v); }
   // u = H^T v + q with v = G r recomputed (no drift from the sweeps' updates).
-  void velocities(const double* r, const Vector& q, Vector& u) {
+  void velocities(const double* r, const Vector& q, Vector& u, int) {
     restart(r);
     u.noalias() = H.transpose() * v;
     u += q;
@@ -319,10 +328,12 @@ struct Packed {
       if (!zero) impulse_changed(a, r + D * a);
     }
   }
-  // u = H^T v + q with v = G r recomputed (no drift from the sweeps' updates).
-  void velocities(const double* r, const Vector& q, Vector& u) {
+  // u = H^T v + q with v = G r recomputed (no drift from the sweeps' updates); the
+  // scatter v = G r on one thread, u contact by contact over `threads` threads.
+  void velocities(const double* r, const Vector& q, Vector& u, int threads) {
     restart(r);
     const int nc = static_cast<int>(data.records.size());
+#pragma omp parallel for schedule(static, 512) num_threads(threads) if (threads > 1 && nc > 2048)
     for (int a = 0; a < nc; ++a) {
       const auto& rec = data.records[a];
       double vk[K];
@@ -333,6 +344,213 @@ struct Packed {
         u[D * a + i] = acc;
       }
     }
+  }
+};
+
+// The parallel sweeps (SweepOrder::coloured and SweepOrder::domains) as groups of
+// blocks: the groups one after the other (Gauss-Seidel between groups), the blocks of
+// a group at the same time, each block's contacts one after the other in its order.
+// Two contacts conflict when their updates touch a common unknown: a DOF of v = G r
+// through their columns of H and G, or, sweeping on W, an impulse r_c through a block
+// W_ac or W_ca. No two blocks of a group hold conflicting contacts, so a group's blocks
+// are independent and the sweep equals the sequential sweep in the order `order`, for
+// any thread count. Each block has its own partial sum of ||W_aa dr_a||^2, and those
+// are added in block order.
+//   coloured: contacts coloured greedily in contact order (the smallest colour none of
+//     their conflicting contacts has; at most 64 colours); a colour is a group, cut into
+//     blocks of kBlock contacts (LMGC90's multi-colour NLGS).
+//   domains:  the contacts cut into nsgs.domains ranges of consecutive contacts (in the
+//     engine, bodies in deposition order: horizontal slabs of the packing); the first
+//     group holds one block per domain, its contacts that conflict with no contact of
+//     another domain, swept forward as in the sequential sweep (block Gauss-Seidel, as in
+//     LMGC90's and Chrono's domain sweeps); the others, at the domains' borders, are
+//     coloured as above among themselves.
+// Contacts at a hub (a DOF of more than kHubContacts contacts, a free wall; a row of W
+// with more blocks), contacts without DOFs and contacts left without a colour form the
+// last group, one block, swept one after the other.
+struct Colouring {
+  static constexpr int kBlock = 256;
+  static constexpr int kHubContacts = 32;
+  std::vector<int> order;        // every contact once, group by group, block by block
+  std::vector<int> block_begin;  // blocks + 1: block b is order[block_begin[b] .. block_begin[b + 1])
+  std::vector<int> group_start;  // groups + 1: group g is blocks [group_start[g], group_start[g + 1])
+  std::vector<double> partial;   // blocks: the blocks' sums of ||W_aa dr_a||^2
+
+  int groups() const { return static_cast<int>(group_start.size()) - 1; }
+  int blocks() const { return group_start.back(); }
+
+  // Conflicts of the contacts: contacts a, c conflict when they share an entry of
+  // `resources` (DOFs), or, when `neighbours` is set, when c is listed for a or a for c.
+  struct Conflicts {
+    std::vector<int> start, items;  // nc + 1, and the resources (or neighbours) of each contact
+    bool neighbours = false;
+    int resources = 0;              // DOFs (resource mode)
+  };
+
+  static Conflicts dofs_of(const DelassusFactors& factors, int d, int nc) {
+    Conflicts c;
+    c.resources = static_cast<int>(factors.H.rows());
+    c.start.assign(nc + 1, 0);
+    for (int a = 0; a < nc; ++a) {
+      for (const SparseMatrix* m : {&factors.H, &factors.G})
+        for (int i = 0; i < d; ++i)
+          for (SparseMatrix::InnerIterator it(*m, d * a + i); it; ++it) {
+            const int dof = static_cast<int>(it.row());
+            if (std::find(c.items.begin() + c.start[a], c.items.end(), dof) == c.items.end()) c.items.push_back(dof);
+          }
+      c.start[a + 1] = static_cast<int>(c.items.size());
+    }
+    return c;
+  }
+
+  static Conflicts blocks_of(const BlockSparseMatrix& W) {
+    Conflicts c;
+    c.neighbours = true;
+    const int nc = W.block_rows;
+    c.start.assign(nc + 1, 0);
+    for (int a = 0; a < nc; ++a) {
+      for (int k = W.row_start[a]; k < W.row_start[a + 1]; ++k)
+        if (W.column[k] != a) c.items.push_back(W.column[k]);
+      c.start[a + 1] = static_cast<int>(c.items.size());
+    }
+    return c;
+  }
+
+  // Hubs: a contact without DOFs, at a DOF of more than kHubContacts contacts, or (W)
+  // with more than kHubContacts neighbours.
+  static std::vector<char> hubs(const Conflicts& c) {
+    const int nc = static_cast<int>(c.start.size()) - 1;
+    std::vector<char> hub(nc, 0);
+    std::vector<int> contacts_at(c.neighbours ? 0 : c.resources, 0);
+    if (!c.neighbours)
+      for (const int dof : c.items) ++contacts_at[dof];
+    for (int a = 0; a < nc; ++a) {
+      const int count = c.start[a + 1] - c.start[a];
+      hub[a] = c.neighbours ? count > kHubContacts : count == 0;
+      if (!c.neighbours)
+        for (int k = c.start[a]; k < c.start[a + 1]; ++k) hub[a] = hub[a] || contacts_at[c.items[k]] > kHubContacts;
+    }
+    return hub;
+  }
+
+  // Greedy colours (0 .. 63) of the contacts with take[a], in contact order; -1 for the
+  // others and for those left without a colour.
+  static std::vector<int> greedy(const Conflicts& c, const std::vector<char>& take) {
+    const int nc = static_cast<int>(c.start.size()) - 1;
+    std::vector<int> colour(nc, -1);
+    std::vector<std::uint64_t> used(c.neighbours ? nc : c.resources, 0);  // colours at a DOF / blocked for a contact
+    for (int a = 0; a < nc; ++a) {
+      if (!take[a]) continue;
+      std::uint64_t forbidden = c.neighbours ? used[a] : 0;
+      for (int k = c.start[a]; k < c.start[a + 1]; ++k) {
+        const int item = c.items[k];
+        if (!c.neighbours)
+          forbidden |= used[item];
+        else if (colour[item] >= 0)
+          forbidden |= std::uint64_t{1} << colour[item];
+      }
+      if (forbidden == ~std::uint64_t{0}) continue;
+      colour[a] = __builtin_ctzll(~forbidden);
+      for (int k = c.start[a]; k < c.start[a + 1]; ++k) used[c.items[k]] |= std::uint64_t{1} << colour[a];
+    }
+    return colour;
+  }
+
+  void add_block(const std::vector<int>& contacts, int begin, int end) {
+    order.insert(order.end(), contacts.begin() + begin, contacts.begin() + end);
+    block_begin.push_back(static_cast<int>(order.size()));
+  }
+  void end_group() { group_start.push_back(static_cast<int>(block_begin.size()) - 1); }
+
+  // The colour groups of `colour` (blocks of kBlock), then the rest of `left` (contacts
+  // with colour -1) as the last group.
+  void add_colours(const std::vector<int>& colour, const std::vector<int>& left) {
+    std::vector<int> members[64], sequential;
+    for (const int a : left) (colour[a] < 0 ? sequential : members[colour[a]]).push_back(a);
+    for (const auto& m : members) {
+      if (m.empty()) continue;
+      const int count = static_cast<int>(m.size());
+      for (int begin = 0; begin < count; begin += kBlock) add_block(m, begin, std::min(count, begin + kBlock));
+      end_group();
+    }
+    if (!sequential.empty()) {
+      add_block(sequential, 0, static_cast<int>(sequential.size()));
+      end_group();
+    }
+  }
+
+  void start() {
+    order.clear();
+    block_begin.assign(1, 0);
+    group_start.assign(1, 0);
+  }
+  void finish() { partial.assign(static_cast<std::size_t>(blocks()), 0.0); }
+
+  static Colouring coloured(const Conflicts& c) {
+    const int nc = static_cast<int>(c.start.size()) - 1;
+    const std::vector<char> hub = hubs(c);
+    std::vector<char> take(nc);
+    std::vector<int> all(nc);
+    for (int a = 0; a < nc; ++a) {
+      take[a] = !hub[a];
+      all[a] = a;
+    }
+    Colouring out;
+    out.start();
+    out.add_colours(greedy(c, take), all);
+    out.finish();
+    return out;
+  }
+
+  static Colouring domains(const Conflicts& c, int domains) {
+    const int nc = static_cast<int>(c.start.size()) - 1;
+    const std::vector<char> hub = hubs(c);
+    const auto domain_of = [&](int a) { return static_cast<int>(static_cast<long long>(a) * domains / nc); };
+    // Interior: not a hub, and every DOF (neighbour) only in its own domain.
+    std::vector<char> interior(nc, 0);
+    if (c.neighbours) {
+      for (int a = 0; a < nc; ++a) {
+        bool inside = !hub[a];
+        for (int k = c.start[a]; k < c.start[a + 1] && inside; ++k) inside = domain_of(c.items[k]) == domain_of(a);
+        interior[a] = inside;
+      }
+      // W may list c for a but not a for c: a is interior only when no contact of another
+      // domain lists it either.
+      for (int a = 0; a < nc; ++a)
+        for (int k = c.start[a]; k < c.start[a + 1]; ++k)
+          if (domain_of(c.items[k]) != domain_of(a)) interior[c.items[k]] = 0;
+    } else {
+      std::vector<int> lowest(c.resources, domains), highest(c.resources, -1);
+      for (int a = 0; a < nc; ++a)
+        for (int k = c.start[a]; k < c.start[a + 1]; ++k) {
+          lowest[c.items[k]] = std::min(lowest[c.items[k]], domain_of(a));
+          highest[c.items[k]] = std::max(highest[c.items[k]], domain_of(a));
+        }
+      for (int a = 0; a < nc; ++a) {
+        bool inside = !hub[a];
+        for (int k = c.start[a]; k < c.start[a + 1] && inside; ++k)
+          inside = lowest[c.items[k]] == highest[c.items[k]];
+        interior[a] = inside;
+      }
+    }
+    Colouring out;
+    out.start();
+    std::vector<int> inner, border;
+    for (int a = 0; a < nc; ++a) (interior[a] ? inner : border).push_back(a);
+    // One block per domain: its interior contacts (consecutive in `inner`).
+    int begin = 0;
+    for (int k = 0; k < domains; ++k) {
+      int end = begin;
+      while (end < static_cast<int>(inner.size()) && domain_of(inner[end]) == k) ++end;
+      out.add_block(inner, begin, end);
+      begin = end;
+    }
+    out.end_group();
+    std::vector<char> take(nc, 0);
+    for (const int a : border) take[a] = !hub[a];
+    out.add_colours(greedy(c, take), border);
+    out.finish();
+    return out;
   }
 };
 
@@ -355,16 +573,19 @@ struct NsgsWork {
 
   // One update of contact a, counting the consecutive updates that left its impulse
   // zero (LMGC90's skipping: the sweep skips it after skip_after of them, except in
-  // every revisit_every-th sweep).
-  void update_counting(int a, double* r) {
-    update(a, r);
+  // every revisit_every-th sweep). ||W_aa dr_a||^2 is added to `change` (change_sq,
+  // or a block's partial sum in the coloured sweep). Touches only contact a's entries
+  // of r and zero_updates and (through op) its DOFs of v: contacts of one colour may
+  // be updated at the same time.
+  void update_counting(int a, double* r, double& change) {
+    update(a, r, change);
     bool zero = true;
     for (int i = 0; i < D; ++i) zero = zero && r[a * D + i] == 0.0;
     zero_updates[a] = zero ? zero_updates[a] + 1 : 0;
   }
 
   // One contact update (the formula in the file comment).
-  void update(int a, double* r) {
+  void update(int a, double* r, double& change) {
     double b[D];
     op.local_free_velocity(a, q, r, b);
     const double* A = op.diagonal_block(a);
@@ -405,7 +626,7 @@ struct NsgsWork {
       for (int i = 0; i < D; ++i) {
         double du = 0.0;
         for (int j = 0; j < D; ++j) du += A[i * D + j] * dr[j];
-        change_sq += du * du;
+        change += du * du;
       }
   }
 };
@@ -605,9 +826,41 @@ struct Anderson {
   }
 };
 
+// One parallel sweep (Colouring): the groups in order, each group's blocks over the
+// threads; work.change_sq gets the blocks' sums in block order.
+template <int D, class Op>
+void coloured_sweep(Colouring& c, NsgsWork<D, Op>& work, double* r, bool skipping, int skip_after, int threads) {
+  const int groups = c.groups();
+  const int* order = c.order.data();
+  const int* block_begin = c.block_begin.data();
+  const int* group_start = c.group_start.data();
+  double* partial = c.partial.data();
+  const int nc = static_cast<int>(c.order.size());
+  const int* zero_updates = work.zero_updates.data();
+#pragma omp parallel num_threads(threads) if (threads > 1 && nc >= 4 * Colouring::kBlock)
+  {
+    for (int g = 0; g < groups; ++g) {
+#pragma omp for schedule(dynamic, 1)
+      for (int b = group_start[g]; b < group_start[g + 1]; ++b) {
+        double sum = 0.0;
+        for (int j = block_begin[b]; j < block_begin[b + 1]; ++j) {
+          const int a = order[j];
+          if (skipping && zero_updates[a] >= skip_after) continue;
+          work.update_counting(a, r, sum);
+        }
+        partial[b] = sum;
+      }
+    }
+  }
+  const int blocks = c.blocks();
+  for (int b = 0; b < blocks; ++b) work.change_sq += partial[b];
+}
+
+// `given`: the colouring of a problem already renumbered in colour order (solve_dimension),
+// or nullptr (coloured here when the sweep is coloured).
 template <int D, class Op>
 SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& options, Op& op,
-                         Solution& solution, SolverReport report) {
+                         Solution& solution, SolverReport report, const Colouring* given = nullptr) {
   SolveMonitor monitor(options, report);
   const int nc = problem.contacts();
   const int m = problem.size();
@@ -635,6 +888,19 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
   std::vector<int> order(nc), active(nc);
   std::iota(order.begin(), order.end(), 0);
   std::mt19937_64 rng(options.nsgs.seed);
+  const int threads = thread_count(options.threads);
+  Colouring colouring;
+  if (given != nullptr)
+    colouring = *given;
+  else if (options.nsgs.sweep == SweepOrder::coloured || options.nsgs.sweep == SweepOrder::domains) {
+    Colouring::Conflicts conflicts;
+    if constexpr (std::is_same_v<Op, BlockRows<D>>)
+      conflicts = Colouring::blocks_of(op.W);
+    else
+      conflicts = Colouring::dofs_of(problem.factors, D, nc);
+    colouring = options.nsgs.sweep == SweepOrder::coloured ? Colouring::coloured(conflicts)
+                                                            : Colouring::domains(conflicts, options.nsgs.domains);
+  }
 
   // The predicted checks (nsgs.predict_check): scale = max(||q||, ||r||, ||u||) and
   // kappa = err / estimate at the last evaluation.
@@ -657,8 +923,8 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
   int best_iteration = 0;        // the sweep of the best error
   // Error at r, keeping the best iterate; returns err.
   auto evaluate = [&](int iteration) {
-    op.velocities(r.data(), problem.q, u);
-    const double e = local_error(problem, r, u).error;
+    op.velocities(r.data(), problem.q, u, threads);
+    const double e = local_error(problem, r, u, options.threads).error;
     scale = std::max({q_norm, r.norm(), u.norm()});
     if (last_estimate > 0.0 && std::isfinite(e)) kappa = std::max(e / last_estimate, 1e-3);
     evaluated_estimate = last_estimate;
@@ -689,7 +955,7 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
     // skipped contact (half of a packing's contacts are open and skipped).
     auto sweep = [&](int count, auto at) {
       if (!skipping) {
-        for (int k = 0; k < count; ++k) work.update_counting(at(k), r.data());
+        for (int k = 0; k < count; ++k) work.update_counting(at(k), r.data(), work.change_sq);
         return;
       }
       int n = 0;
@@ -700,7 +966,7 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
       }
       for (int k = 0; k < n; ++k) {
         if (k + 6 < n) work.op.prefetch(active[k + 6]);  // the gathered set is not sequential
-        work.update_counting(active[k], r.data());
+        work.update_counting(active[k], r.data(), work.change_sq);
       }
     };
     switch (options.nsgs.sweep) {
@@ -717,6 +983,10 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
       case SweepOrder::shuffled:
         std::shuffle(order.begin(), order.end(), rng);
         sweep(nc, [&order](int k) { return order[k]; });
+        break;
+      case SweepOrder::coloured:
+      case SweepOrder::domains:
+        coloured_sweep(colouring, work, r.data(), skipping, options.nsgs.skip_after, threads);
         break;
     }
     ++iteration;
@@ -768,20 +1038,55 @@ int most_dofs_per_contact(const DelassusFactors& factors, int d, int nc) {
 
 template <int D, int K>
 SolverReport solve_packed(const LocalProblem& problem, const SolverOptions& options, Solution& solution,
-                          SolverReport report) {
+                          SolverReport report, const Colouring* given) {
   const PackedFactors<D, K> packed(problem.factors, problem.contacts());
   if (packed.diagonal_mass) {
     Packed<D, K, true> op(packed);
-    return solve_fixed<D>(problem, options, op, solution, std::move(report));
+    return solve_fixed<D>(problem, options, op, solution, std::move(report), given);
   }
   Packed<D, K, false> op(packed);
-  return solve_fixed<D>(problem, options, op, solution, std::move(report));
+  return solve_fixed<D>(problem, options, op, solution, std::move(report), given);
+}
+
+// The columns of A (d per contact) in the contact order `order`: column d j + i of the
+// result is column d order[j] + i of A.
+SparseMatrix renumbered_columns(const SparseMatrix& A, const std::vector<int>& order, int d) {
+  SparseMatrix B(A.rows(), A.cols());
+  B.resizeNonZeros(A.nonZeros());
+  int* outer = B.outerIndexPtr();
+  int* inner = B.innerIndexPtr();
+  double* values = B.valuePtr();
+  int k = 0;
+  outer[0] = 0;
+  for (std::size_t j = 0; j < order.size(); ++j)
+    for (int i = 0; i < d; ++i) {
+      for (SparseMatrix::InnerIterator it(A, d * order[j] + i); it; ++it) {
+        inner[k] = static_cast<int>(it.row());
+        values[k++] = it.value();
+      }
+      outer[d * j + i + 1] = k;
+    }
+  return B;
+}
+
+// Per-contact entries (d each) of x in the contact order `order` (forward), or back.
+Vector renumbered(const Vector& x, const std::vector<int>& order, int d, bool forward) {
+  Vector y(x.size());
+  for (std::size_t j = 0; j < order.size(); ++j)
+    for (int i = 0; i < d; ++i) {
+      if (forward)
+        y[d * j + i] = x[d * order[j] + i];
+      else
+        y[d * order[j] + i] = x[d * j + i];
+    }
+  return y;
 }
 
 // Sweeps on the factors of W when the problem has them and nsgs.use_factors, else on W.
+// `given`: the colouring of a problem renumbered in colour order (below), else nullptr.
 template <int D>
 SolverReport solve_dimension(const LocalProblem& problem, const SolverOptions& options, Solution& solution,
-                             SolverReport report) {
+                             SolverReport report, const Colouring* given = nullptr) {
   const bool assembled = problem.W.rows() == problem.size();
   if (!assembled && !options.nsgs.use_factors) {
     report.status = SolverStatus::invalid_input;
@@ -789,17 +1094,47 @@ SolverReport solve_dimension(const LocalProblem& problem, const SolverOptions& o
     return report;
   }
   if ((options.nsgs.use_factors || !assembled) && !problem.factors.empty()) {
+    if ((options.nsgs.sweep == SweepOrder::coloured || options.nsgs.sweep == SweepOrder::domains) &&
+        given == nullptr) {
+      // The coloured sweep on the factors: the problem renumbered in colour order (its
+      // contact j is contact order[j]), so that a thread's block of a colour streams its
+      // records, impulses and velocities; the solution is numbered back. The same
+      // updates as without renumbering (only the order of the blocked sums differs).
+      const Colouring::Conflicts conflicts = Colouring::dofs_of(problem.factors, D, problem.contacts());
+      Colouring colouring = options.nsgs.sweep == SweepOrder::coloured
+                                ? Colouring::coloured(conflicts)
+                                : Colouring::domains(conflicts, options.nsgs.domains);
+      const std::vector<int> order = std::move(colouring.order);
+      LocalProblem renumbered_problem;
+      renumbered_problem.dimension = D;
+      renumbered_problem.q = renumbered(problem.q, order, D, true);
+      renumbered_problem.mu = renumbered(problem.mu, order, 1, true);
+      renumbered_problem.factors.H = renumbered_columns(problem.factors.H, order, D);
+      renumbered_problem.factors.G = renumbered_columns(problem.factors.G, order, D);
+      SolverOptions renumbered_options = options;
+      if (options.warm_start.size() == problem.size())
+        renumbered_options.warm_start = renumbered(options.warm_start, order, D, true);
+      colouring.order.resize(order.size());
+      std::iota(colouring.order.begin(), colouring.order.end(), 0);
+      Solution renumbered_solution;
+      report = solve_dimension<D>(renumbered_problem, renumbered_options, renumbered_solution, std::move(report),
+                                  &colouring);
+      solution = renumbered_solution;
+      solution.r = renumbered(renumbered_solution.r, order, D, false);
+      solution.u = renumbered(renumbered_solution.u, order, D, false);
+      return report;
+    }
     // Rigid bodies: two bodies' DOFs per contact, packed in records of K slots: 4 (2D
     // without rotations) or 6 (with), 6 or 12 in 3D; more DOFs per contact: CSC.
     if (options.nsgs.pack_factors) {
       const int most = most_dofs_per_contact(problem.factors, D, problem.contacts());
       if (most <= small_record<D>())
-        return solve_packed<D, small_record<D>()>(problem, options, solution, std::move(report));
+        return solve_packed<D, small_record<D>()>(problem, options, solution, std::move(report), given);
       if (most <= large_record<D>())
-        return solve_packed<D, large_record<D>()>(problem, options, solution, std::move(report));
+        return solve_packed<D, large_record<D>()>(problem, options, solution, std::move(report), given);
     }
     Factored<D> op(problem.factors, problem.contacts());
-    return solve_fixed<D>(problem, options, op, solution, std::move(report));
+    return solve_fixed<D>(problem, options, op, solution, std::move(report), given);
   }
   BlockRows<D> op{BlockSparseMatrix::from_sparse(problem.W, D)};
   return solve_fixed<D>(problem, options, op, solution, std::move(report));

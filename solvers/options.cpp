@@ -1,5 +1,7 @@
 #include "solvers/options.hpp"
 
+#include "formulation/parallel.hpp"
+
 #include <cmath>
 #include <sstream>
 
@@ -14,6 +16,30 @@ const char* step_rule_name(NsgsStepRule rule) {
   }
   return "?";
 }
+
+const char* sweep_order_name(SweepOrder order) {
+  switch (order) {
+    case SweepOrder::forward: return "forward";
+    case SweepOrder::backward: return "backward";
+    case SweepOrder::symmetric: return "symmetric";
+    case SweepOrder::shuffled: return "shuffled";
+    case SweepOrder::coloured: return "coloured";
+    case SweepOrder::domains: return "domains";
+  }
+  return "?";
+}
+
+bool parse_sweep_order(const std::string& text, SweepOrder& order) {
+  for (SweepOrder o : {SweepOrder::forward, SweepOrder::backward, SweepOrder::symmetric, SweepOrder::shuffled,
+                       SweepOrder::coloured, SweepOrder::domains})
+    if (text == sweep_order_name(o)) {
+      order = o;
+      return true;
+    }
+  return false;
+}
+
+int resolved_threads(int threads) { return thread_count(threads); }
 
 bool parse_step_rule(const std::string& text, NsgsStepRule& rule) {
   for (NsgsStepRule r : {NsgsStepRule::exact, NsgsStepRule::spectral, NsgsStepRule::trace, NsgsStepRule::normal})
@@ -34,8 +60,12 @@ std::string SolverOptions::validate() const {
     msg << "time_limit must be > 0 seconds (got " << time_limit << ")";
   else if (check_every < 1)
     msg << "check_every must be >= 1 (got " << check_every << ")";
+  else if (threads < 0)
+    msg << "threads must be >= 0 (0: all cores; got " << threads << ")";
   else if (!(nsgs.relaxation > 0.0 && nsgs.relaxation < 2.0))
     msg << "nsgs.relaxation must be in (0, 2) (got " << nsgs.relaxation << ")";
+  else if (nsgs.domains < 1)
+    msg << "nsgs.domains must be >= 1 (got " << nsgs.domains << ")";
   else if (nsgs.anderson_memory < 0 || nsgs.anderson_memory > 16)
     msg << "nsgs.anderson_memory must be in [0, 16] (got " << nsgs.anderson_memory << ")";
   else if (!(nsgs.anderson_restart_growth >= 1.0))

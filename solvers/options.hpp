@@ -12,7 +12,27 @@
 #pragma GCC visibility push(default)  // the public API (built with -fvisibility=hidden)
 namespace nscd {
 
-enum class SweepOrder { forward, backward, symmetric, shuffled };
+// The order of nsgs' contact updates within a sweep (SolverOptions::Nsgs::sweep).
+//   forward, backward, symmetric (forward then backward), shuffled: one contact after
+//   the other, on one thread;
+//   coloured: the contacts coloured so that no two of one colour share a free DOF (or,
+//   sweeping on W, a block W_ac); the colours one after the other (Gauss-Seidel
+//   between colours), the contacts of a colour updated independently, in parallel
+//   over SolverOptions::threads. Contacts at a DOF shared by more than 32 contacts
+//   (a free wall) are updated one after the other after the colours. The result does
+//   not depend on the number of threads (solvers/nsgs.cpp, Colouring);
+//   domains: block Gauss-Seidel: the contacts cut into Nsgs::domains ranges of
+//   consecutive contacts; the contacts that share no DOF with another range swept
+//   forward, range by range in parallel; then those at the ranges' borders coloured as
+//   above. Closer to the forward sweep's convergence than coloured; the result does
+//   not depend on the number of threads either (it does on domains).
+enum class SweepOrder { forward, backward, symmetric, shuffled, coloured, domains };
+const char* sweep_order_name(SweepOrder order);
+// Parses "forward" | "backward" | "symmetric" | "shuffled" | "coloured" | "domains"; false otherwise.
+bool parse_sweep_order(const std::string& text, SweepOrder& order);
+// The threads a `threads` option stands for: itself when > 0, else all that OpenMP gives
+// (OMP_NUM_THREADS, else the machine's cores).
+int resolved_threads(int threads);
 
 // How nsgs updates one contact (SolverOptions::Nsgs::step_rule).
 enum class NsgsStepRule { exact, spectral, trace, normal };
@@ -35,11 +55,17 @@ struct SolverOptions {
   // Global problems (Solver::solve_global): how an M stored as one triangle is read
   // (formulation/problem.hpp); the report's message says how M was read.
   TriangularMassReading triangular_mass = TriangularMassReading::symmetric_half;
+  // Threads of the backend's parallel loops (OpenMP): the error evaluation, nsgs' coloured
+  // sweep, the matrix-vector products of pg and fb-newton. 0 = all that OpenMP gives
+  // (OMP_NUM_THREADS, else the machine's cores). The result does not depend on it: every
+  // parallel sum is made of fixed blocks added in block order.
+  int threads = 0;                         // >= 0
 
   struct Nsgs {
     double relaxation = 1.0;               // over-relaxation omega in (0, 2)
     SweepOrder sweep = SweepOrder::forward;
     std::uint64_t seed = 1;                // for SweepOrder::shuffled
+    int domains = 16;                      // for SweepOrder::domains: ranges of contacts, >= 1 (the most threads it keeps busy)
     int local_max_iterations = 60;         // 3D: slip-direction Newton steps per contact update
     // Skipping (as LMGC90 does): a contact whose impulse stayed zero for skip_after
     // consecutive updates is updated only every revisit_every sweeps. 0 = never skip.

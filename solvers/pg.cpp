@@ -145,6 +145,8 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
 
   // The (scaled) problem: W', q', mu'; x = r / scale.
   BlockSparseMatrix W = BlockSparseMatrix::from_sparse(problem.W, D);
+  // W x by block rows over the threads (the same bits for any count).
+  const int threads = resolved_threads(options.threads);
   Vector scale = Vector::Ones(m);
   Vector mu_scaled = problem.mu;
   if (pg.contact_scaling) scale_by_contact<D>(W, problem.mu, scale, mu_scaled);
@@ -172,7 +174,7 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
   auto evaluate = [&]() {
     r = scale.cwiseProduct(x);
     u = u_scaled.cwiseQuotient(scale);
-    const double e = local_error(problem, r, u).error;
+    const double e = local_error(problem, r, u, options.threads).error;
     if (e < best_error || !std::isfinite(best_error)) {
       best_error = e;
       best_r = r;
@@ -186,7 +188,7 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
   for (int a = 0; a < nc; ++a) friction_cone_projection<D>(r.data() + a * D, problem.mu[a]);
   x = r.cwiseQuotient(scale);
   for (int a = 0; a < nc; ++a) friction_cone_projection<D>(x.data() + a * D, mu_scaled[a]);
-  W.multiply(x.data(), Wx.data());
+  W.multiply(x.data(), Wx.data(), threads);
   x_prev = x;
   Wx_prev = Wx;
   u_scaled = Wx + q_scaled;
@@ -207,7 +209,7 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
     for (int doubling = 0;; ++doubling) {
       x_new = y - gradient / lipschitz;
       for (int a = 0; a < nc; ++a) friction_cone_projection<D>(x_new.data() + a * D, mu_scaled[a]);
-      W.multiply(x_new.data(), Wx_new.data());
+      W.multiply(x_new.data(), Wx_new.data(), threads);
       const double curvature = (x_new - y).dot(Wx_new - Wy);
       if (doubling == max_backtracking || !(curvature > lipschitz * (x_new - y).squaredNorm()))
         break;  // the negated test also stops on NaN

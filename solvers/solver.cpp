@@ -115,7 +115,7 @@ void finish_local_solve(const LocalProblem& problem, const SolverOptions& option
                         Solution& solution, SolverReport& report) {
   solution.r = best_r;
   solution.u = local_velocities(problem, best_r);
-  const ErrorMeasure e = local_error(problem, solution.r, solution.u);
+  const ErrorMeasure e = local_error(problem, solution.r, solution.u, options.threads);
   report.error = e.error;
   report.max_contact_error = e.max_contact;
   if (!solution.r.allFinite() || !solution.u.allFinite()) {

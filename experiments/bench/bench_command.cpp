@@ -10,6 +10,7 @@
 #include "experiments/bench/bench_command.hpp"
 
 #include "experiments/cli/cli.hpp"
+#include "experiments/cli/solver_flags.hpp"
 #include "formulation/fclib.hpp"
 #include "solvers/defaults.hpp"
 #include "solvers/solver.hpp"
@@ -46,6 +47,7 @@ const std::vector<cli::OptionSpec>& bench_options() {
              std::to_string(d.check_every) + ")",
          "K"},
         {"repeat", true, "runs per case; the best wall time is kept (default 1)", "N"},
+        cli::threads_flag_spec(),
         {"out", true, "output folder (created; results.csv, history/, summary.md, plots)", "DIR"},
         {"no-plots", false, "skip the matplotlib plots"},
         {"help", false, "show this help"},
@@ -223,6 +225,7 @@ int bench_command(int argc, char** argv) {
   defaults.time_limit = args.positive("time-limit", defaults.time_limit);
   defaults.max_iterations = args.integer("max-iter", defaults.max_iterations, 1);
   defaults.check_every = args.integer("check-every", defaults.check_every, 1);
+  defaults.threads = cli::threads_flag(args);
   const int repeat = args.integer("repeat", 1, 1);
   const fs::path out = args.text("out", "");
   cli::check_output_folder(out.string(), "out");

@@ -5,6 +5,7 @@
 //   nscd bench-step [--particles 500,2000,8000] [--eta 0.4] [--steps 200] [--solver nsgs]
 //   nscd bench-step --from RUN,... [--snapshot NAME] [--steps 200] [--per-step FILE.csv] [--dump-steps N,...]
 //                   [--dump-unconverged K] [--dump-form local|global]
+//   [--threads 1,2]: each thread count from the same start, the speed-up per phase
 //   (and the nsgs flags of `nscd solve`: --anderson, --sweep, --relaxation, ...)
 //
 // Each packing is deposited, inscribed with RCR, compacted under sigma0 for a fixed
@@ -32,6 +33,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <iostream>
 #include <sstream>
 
@@ -54,6 +56,7 @@ const std::vector<cli::OptionSpec>& bench_step_options() {
       {"fallback", true, "with --from: the hybrid policy's second backend (StepOptions::fallback_solver; default: the run's, none: off)", "NAME"},
       {"dump-steps", true, "with --from: write these shear steps' local problems (1-based) as RUN/dumps/shear_step_N.hdf5 (NAME_step_N.hdf5 with --snapshot)", "N,..."},
       {"dump-unconverged", true, "with --from: also write the first K other timed steps that end above the tolerance (at the sweep cap), named as --dump-steps (default 0)", "K"},
+      {"threads", true, "thread counts to time, each from the same start (0 = all cores; default 0); with more than one, the speed-up per phase over the first and whether the steps gave the same bits", "N,..."},
       {"dump-form", true, "with --from: local (W, q; default) or global (M, H, f, w: the same problem in a file 3.5 times smaller)", "FORM"},
       {"help", false, "show this help"},
     };
@@ -88,14 +91,64 @@ struct Totals {
   }
 };
 
-const char* kHeader = "%9s %9s %12s %9s %9s %9s %9s %10s %12s %12s %10s %10s\n";
+const char* kHeader = "%9s %9s %12s %9s %9s %9s %9s %10s %12s %12s %10s %10s %8s\n";
 
-void print_row(int n, const Totals& t) {
+void print_header() {
+  std::printf(kHeader, "particles", "contacts", "s/particle", "detect%", "assembly%", "solve%", "update%", "iter/step",
+              "vs LMGC90*", "unconverged", "fallbacks", "worst err", "threads");
+}
+
+void print_row(int n, const Totals& t, int threads) {
   const double per = t.total() / t.steps / n;
-  std::printf("%9d %9.0f %12.3e %9.1f %9.1f %9.1f %9.1f %10.1f %11.0fx %12d %10d %10.2e\n", n,
+  std::printf("%9d %9.0f %12.3e %9.1f %9.1f %9.1f %9.1f %10.1f %11.0fx %12d %10d %10.2e %8d\n", n,
               double(t.contacts) / t.steps, per, 100 * t.detection / t.total(), 100 * t.assembly / t.total(),
               100 * t.solve / t.total(), 100 * t.update / t.total(), double(t.iterations) / t.steps, 5e-4 / per,
-              t.unconverged, t.fallbacks, t.worst_error);
+              t.unconverged, t.fallbacks, t.worst_error, threads);
+}
+
+// --threads N,...: the counts to time (0 = all cores), each resolved.
+std::vector<int> thread_counts(const cli::Arguments& args) {
+  std::vector<int> counts;
+  for (const std::string& text : args.list("threads", "0")) {
+    const double n = cli::parse_real("threads", text);
+    if (!(n >= 0 && n == std::floor(n) && n <= 4096))
+      throw cli::UsageError("option --threads: '" + text + "' is not a thread count >= 0");
+    counts.push_back(resolved_threads(static_cast<int>(n)));
+  }
+  return counts;
+}
+
+// The end state of a timed run, to compare thread counts bit for bit.
+struct EndState {
+  std::vector<double> values;
+  explicit EndState(const Simulation& sim) {
+    const Bodies& b = sim.bodies();
+    for (const auto* v : {&b.x, &b.y, &b.theta, &b.vx, &b.vy, &b.omega}) values.insert(values.end(), v->begin(), v->end());
+    values.insert(values.end(), sim.contacts().rn.begin(), sim.contacts().rn.end());
+    values.insert(values.end(), sim.contacts().rt.begin(), sim.contacts().rt.end());
+  }
+  bool operator==(const EndState& o) const {
+    return values.size() == o.values.size() &&
+           std::equal(values.begin(), values.end(), o.values.begin(),
+                      [](double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; });
+  }
+};
+
+// The speed-up of each thread count over the first, per phase (the rest: the update of
+// positions and velocities), and whether its steps ended in the same bits.
+void print_speedups(const std::vector<int>& counts, const std::vector<Totals>& totals,
+                    const std::vector<EndState>& ends) {
+  if (counts.size() < 2) return;
+  const Totals& base = totals.front();
+  const auto ratio = [](double a, double b) { return b > 0.0 ? a / b : 0.0; };
+  for (std::size_t k = 1; k < counts.size(); ++k) {
+    const Totals& t = totals[k];
+    std::printf("  %d threads over %d: detection %.2fx  assembly %.2fx  solve %.2fx  rest %.2fx  total %.2fx  "
+                "(same bits: %s)\n",
+                counts[k], counts.front(), ratio(base.detection, t.detection), ratio(base.assembly, t.assembly),
+                ratio(base.solve, t.solve), ratio(base.update, t.update), ratio(base.total(), t.total()),
+                ends[k] == ends.front() ? "yes" : "NO");
+  }
 }
 
 // The biaxial shear from RUN/snapshots/compacted.h5, the walls driven as the driver
@@ -118,69 +171,78 @@ int bench_shear(const std::vector<std::string>& runs, int steps, const cli::Argu
     std::printf("Biaxial shear from compacted packings, %d timed steps each\n\n", steps);
   else
     std::printf("Biaxial shear from the runs' snapshots %s.h5, %d timed steps each\n\n", name.c_str(), steps);
-  std::printf(kHeader, "particles", "contacts", "s/particle", "detect%", "assembly%", "solve%", "update%", "iter/step",
-              "vs LMGC90*", "unconverged", "fallbacks", "worst err");
+  print_header();
+  const std::vector<int> counts = thread_counts(args);
   for (const std::string& run : runs) {
-    const std::string snapshot = (fs::path(run) / "snapshots" / (name + ".h5")).string();
-    const std::string parameters = (fs::path(run) / "parameters.toml").string();
-    if (!fs::exists(snapshot)) throw cli::UsageError("option --from: " + snapshot + " does not exist");
-    if (!fs::exists(parameters)) throw cli::UsageError("option --from: " + parameters + " does not exist");
-    Config config;
-    config.read_file(parameters);
-    const BiaxialParameters p = BiaxialParameters::from_config(config);
-    std::optional<Snapshot> read;
-    cli::guard_hdf5_read(snapshot, [&] { read.emplace(read_snapshot(snapshot)); });
-    Simulation sim = std::move(read->simulation);
-    const ShearDrive drive = shear_drive(sim, read->metadata, snapshot);
-    {
-      // The run's own options, except the layouts that change only round-off: the
-      // bench times the current kernels (a run compacted by older code stored its own).
-      StepOptions o = sim.options();
-      const StepOptions current;
-      o.solver_options.nsgs.use_factors = current.solver_options.nsgs.use_factors;
-      o.solver_options.nsgs.pack_factors = current.solver_options.nsgs.pack_factors;
-      o.assemble_delassus = current.assemble_delassus;
-      cli::apply_nsgs_flags(args, o.solver_options.nsgs);
-      if (args.has("fallback")) {
-        const std::string fallback = args.text("fallback", "");
-        if (fallback != "none" && find_solver(fallback) == nullptr)
-          throw cli::UsageError("option --fallback: unknown backend '" + fallback + "' (known: none, " + solver_names() + ")");
-        o.fallback_solver = fallback == "none" ? std::string() : fallback;
+    std::vector<Totals> totals;
+    std::vector<EndState> ends;
+    for (const int threads : counts) {
+      const std::string snapshot = (fs::path(run) / "snapshots" / (name + ".h5")).string();
+      const std::string parameters = (fs::path(run) / "parameters.toml").string();
+      if (!fs::exists(snapshot)) throw cli::UsageError("option --from: " + snapshot + " does not exist");
+      if (!fs::exists(parameters)) throw cli::UsageError("option --from: " + parameters + " does not exist");
+      Config config;
+      config.read_file(parameters);
+      const BiaxialParameters p = BiaxialParameters::from_config(config);
+      std::optional<Snapshot> read;
+      cli::guard_hdf5_read(snapshot, [&] { read.emplace(read_snapshot(snapshot)); });
+      Simulation sim = std::move(read->simulation);
+      const ShearDrive drive = shear_drive(sim, read->metadata, snapshot);
+      {
+        // The run's own options, except the layouts that change only round-off: the
+        // bench times the current kernels (a run compacted by older code stored its own).
+        StepOptions o = sim.options();
+        const StepOptions current;
+        o.solver_options.nsgs.use_factors = current.solver_options.nsgs.use_factors;
+        o.solver_options.nsgs.pack_factors = current.solver_options.nsgs.pack_factors;
+        o.assemble_delassus = current.assemble_delassus;
+        cli::apply_nsgs_flags(args, o.solver_options.nsgs);
+        if (args.has("fallback")) {
+          const std::string fallback = args.text("fallback", "");
+          if (fallback != "none" && find_solver(fallback) == nullptr)
+            throw cli::UsageError("option --fallback: unknown backend '" + fallback + "' (known: none, " + solver_names() + ")");
+          o.fallback_solver = fallback == "none" ? std::string() : fallback;
+        }
+        o.threads = threads;
+        if (std::string why = o.solver_options.validate(); !why.empty()) throw cli::UsageError(why);
+        sim.set_options(o);
       }
-      if (std::string why = o.solver_options.validate(); !why.empty()) throw cli::UsageError(why);
-      sim.set_options(o);
+      if (!dump_steps.empty() || dump_unconverged > 0) fs::create_directories(fs::path(run) / "dumps");
+      int unconverged_dumped = 0;
+      int particles = 0;
+      for (int b = 0; b < sim.bodies().size(); ++b) particles += sim.bodies().shape[b] != ShapeKind::wall;
+      Totals t;
+      for (int k = 0; k < steps; ++k) {
+        drive_shear_walls(p, drive, sim);
+        const StepReport report = sim.step();
+        t.add(report);
+        const bool first_count = totals.empty();  // per-step lines and dumps: the first count only
+        if (per_step && first_count)
+          *per_step << run << ',' << k + 1 << ',' << report.contacts << ',' << report.solver.iterations << ','
+                    << report.solver.error << ',' << (report.solver.converged() ? 1 : 0) << ',' << report.seconds()
+                    << '\n';
+        // The step's problem (W assembled after the timing) with its warm start as /guesses/1.
+        bool dump = first_count && std::find(dump_steps.begin(), dump_steps.end(), k + 1) != dump_steps.end();
+        if (first_count && !dump && !report.solver.converged() && unconverged_dumped < dump_unconverged) {
+          ++unconverged_dumped;
+          dump = true;
+        }
+        if (dump) {
+          const std::string file =
+              (fs::path(run) / "dumps" /
+               ((name == "compacted" ? std::string("shear") : name) + "_step_" + std::to_string(k + 1) + ".hdf5"))
+                  .string();
+          if (dump_global)
+            sim.dump_global_step(file);
+          else
+            sim.dump_step(file);
+        }
+      }
+      print_row(particles, t, threads);
+      totals.push_back(t);
+      ends.emplace_back(sim);
     }
-    if (!dump_steps.empty() || dump_unconverged > 0) fs::create_directories(fs::path(run) / "dumps");
-    int unconverged_dumped = 0;
-    int particles = 0;
-    for (int b = 0; b < sim.bodies().size(); ++b) particles += sim.bodies().shape[b] != ShapeKind::wall;
-    Totals t;
-    for (int k = 0; k < steps; ++k) {
-      drive_shear_walls(p, drive, sim);
-      const StepReport report = sim.step();
-      t.add(report);
-      if (per_step)
-        *per_step << run << ',' << k + 1 << ',' << report.contacts << ',' << report.solver.iterations << ','
-                  << report.solver.error << ',' << (report.solver.converged() ? 1 : 0) << ',' << report.seconds()
-                  << '\n';
-      // The step's problem (W assembled after the timing) with its warm start as /guesses/1.
-      bool dump = std::find(dump_steps.begin(), dump_steps.end(), k + 1) != dump_steps.end();
-      if (!dump && !report.solver.converged() && unconverged_dumped < dump_unconverged) {
-        ++unconverged_dumped;
-        dump = true;
-      }
-      if (dump) {
-        const std::string file =
-            (fs::path(run) / "dumps" /
-             ((name == "compacted" ? std::string("shear") : name) + "_step_" + std::to_string(k + 1) + ".hdf5"))
-                .string();
-        if (dump_global)
-          sim.dump_global_step(file);
-        else
-          sim.dump_step(file);
-      }
-    }
-    print_row(particles, t);
+    print_speedups(counts, totals, ends);
   }
   std::printf("\n* the paper states 5e-4 s per particle per step for LMGC90 (13000 particles, AMD processor).\n");
   if (per_step) {
@@ -231,6 +293,7 @@ int bench_step_command(int argc, char** argv) {
     // The nsgs flags are checked before anything is printed.
     SolverOptions probe = time_stepping_solver_options();
     cli::apply_nsgs_flags(args, probe.nsgs);
+    thread_counts(args);
     if (std::string why = probe.validate(); !why.empty()) throw cli::UsageError(why);
   }
   std::vector<int> dump_steps;
@@ -259,8 +322,8 @@ int bench_step_command(int argc, char** argv) {
 
   std::printf("Dense packings of RCR (eta %.2f), friction 0.5, %s to %g, %d timed steps after %d compaction steps\n\n",
               eta, solver.c_str(), tol, steps, settle);
-  std::printf(kHeader, "particles", "contacts", "s/particle", "detect%",
-              "assembly%", "solve%", "update%", "iter/step", "vs LMGC90*", "unconverged", "fallbacks", "worst err");
+  print_header();
+  const std::vector<int> counts = thread_counts(args);
   for (int n : sizes) {
     BiaxialParameters p;
     p.particles = n;
@@ -271,19 +334,29 @@ int bench_step_command(int argc, char** argv) {
     StepOptions o = biaxial_step_options(p);
     cli::apply_nsgs_flags(args, o.solver_options.nsgs);
     if (std::string why = o.solver_options.validate(); !why.empty()) throw cli::UsageError(why);
-    Simulation sim(build_biaxial_scene(p), o);
+    o.threads = counts.back();
+    Simulation settled(build_biaxial_scene(p), o);
     for (int k = 0; k < settle; ++k) {
-      push(sim, p.sigma0);
-      sim.step();
+      push(settled, p.sigma0);
+      settled.step();
     }
     o.friction.set(0, 0, 0.5);
-    sim.set_options(o);
-    Totals t;
-    for (int k = 0; k < steps; ++k) {
-      push(sim, p.sigma0);
-      t.add(sim.step());
+    // Each thread count from the settled state (a resumed copy: the same steps).
+    std::vector<Totals> totals;
+    std::vector<EndState> ends;
+    for (const int threads : counts) {
+      o.threads = threads;
+      Simulation sim(settled.bodies(), o, settled.contacts(), settled.time(), settled.step_index(), settled.history());
+      Totals t;
+      for (int k = 0; k < steps; ++k) {
+        push(sim, p.sigma0);
+        t.add(sim.step());
+      }
+      print_row(n, t, threads);
+      totals.push_back(t);
+      ends.emplace_back(sim);
     }
-    print_row(n, t);
+    print_speedups(counts, totals, ends);
   }
   std::printf("\n* the paper states 5e-4 s per particle per step for LMGC90 (13000 particles, AMD processor).\n");
 

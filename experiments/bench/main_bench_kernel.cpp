@@ -20,6 +20,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -89,6 +90,18 @@ KernelResult time_sweeps(const LocalProblem& p, int sweeps, NsgsStepRule rule = 
   return k;
 }
 
+// The CPU's model name (/proc/cpuinfo), or "unknown".
+std::string cpu_model() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("model name", 0) == 0) {
+      const auto colon = line.find(':');
+      if (colon != std::string::npos) return line.substr(line.find_first_not_of(" \t", colon + 1));
+    }
+  return "unknown";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -103,6 +116,7 @@ int main(int argc, char** argv) {
     }
   }
   const double triad = triad_bandwidth();
+  std::printf("CPU: %s\n", cpu_model().c_str());
   std::printf("STREAM triad bandwidth: %.2f GB/s (one core)\n\n", triad);
   std::printf("%-34s %8s %9s %12s %10s %9s %12s\n", "problem", "contacts", "W blocks", "MB W/sweep", "ns/update",
               "GB/s", "x triad-bound");

@@ -55,7 +55,8 @@ const std::vector<cli::OptionSpec>& solve_options() {
       {"verbose", false, "print every iteration's error on stderr"},
       {"help", false, "show this help"},
     };
-    const std::vector<cli::OptionSpec> nsgs = cli::nsgs_flag_specs(d.nsgs);
+    std::vector<cli::OptionSpec> nsgs = cli::nsgs_flag_specs(d.nsgs);
+    nsgs.push_back(cli::threads_flag_spec());
     v.insert(v.end() - 2, nsgs.begin(), nsgs.end());
     return v;
   }();
@@ -102,6 +103,7 @@ int solve_command(int argc, char** argv) {
   options.time_limit = args.positive("time-limit", options.time_limit);
   options.check_every = args.integer("check-every", options.check_every, 1);
   cli::apply_nsgs_flags(args, options.nsgs);
+  options.threads = cli::threads_flag(args);
   if (args.has("triangular-mass")) {
     const std::string reading = args.text("triangular-mass", "");
     if (reading == "symmetric")

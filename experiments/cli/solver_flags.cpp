@@ -13,21 +13,10 @@ std::string number(double x) {
 }
 
 SweepOrder parse_sweep(const std::string& s) {
-  if (s == "forward") return SweepOrder::forward;
-  if (s == "backward") return SweepOrder::backward;
-  if (s == "symmetric") return SweepOrder::symmetric;
-  if (s == "shuffled") return SweepOrder::shuffled;
-  throw UsageError("option --sweep: '" + s + "' is not one of forward, backward, symmetric, shuffled");
-}
-
-const char* sweep_order_name(SweepOrder order) {
-  switch (order) {
-    case SweepOrder::forward: return "forward";
-    case SweepOrder::backward: return "backward";
-    case SweepOrder::symmetric: return "symmetric";
-    case SweepOrder::shuffled: return "shuffled";
-  }
-  return "?";
+  SweepOrder order = SweepOrder::forward;
+  if (!parse_sweep_order(s, order))
+    throw UsageError("option --sweep: '" + s + "' is not one of forward, backward, symmetric, shuffled, coloured, domains");
+  return order;
 }
 
 }  // namespace
@@ -42,9 +31,10 @@ std::vector<OptionSpec> nsgs_flag_specs(const SolverOptions::Nsgs& d) {
            number(d.anderson_restart_growth) + ")",
        "G"},
       {"sweep", true,
-       std::string("nsgs: forward | backward | symmetric | shuffled (default ") + sweep_order_name(d.sweep) + ")",
+       std::string("nsgs: forward | backward | symmetric | shuffled | coloured | domains (the last two in parallel) (default ") + sweep_order_name(d.sweep) + ")",
        "ORDER"},
       {"seed", true, "nsgs: seed of the shuffled sweep (default " + std::to_string(d.seed) + ")", "S"},
+      {"domains", true, "nsgs: ranges of contacts of the domains sweep (default " + std::to_string(d.domains) + ")", "K"},
       {"skip-after", true,
        "nsgs: skip a contact whose impulse stayed 0 for K updates (default " + std::to_string(d.skip_after) +
            (d.skip_after == 0 ? ": never)" : ")"),
@@ -67,6 +57,7 @@ void apply_nsgs_flags(const Arguments& args, SolverOptions::Nsgs& nsgs) {
     nsgs.anderson_restart_growth = args.real("anderson-growth", nsgs.anderson_restart_growth);
   if (args.has("sweep")) nsgs.sweep = parse_sweep(args.text("sweep", ""));
   if (args.has("seed")) nsgs.seed = static_cast<std::uint64_t>(args.integer("seed", 1, 0));
+  if (args.has("domains")) nsgs.domains = args.integer("domains", nsgs.domains, 1);
   if (args.has("skip-after")) nsgs.skip_after = args.integer("skip-after", nsgs.skip_after, 0);
   if (args.has("step-rule")) {
     const std::string rule = args.text("step-rule", "");
@@ -75,5 +66,15 @@ void apply_nsgs_flags(const Arguments& args, SolverOptions::Nsgs& nsgs) {
   }
   if (args.has("projection-steps")) nsgs.projection_steps = args.integer("projection-steps", 1, 1);
 }
+
+}  // namespace nscd::cli
+
+namespace nscd::cli {
+
+OptionSpec threads_flag_spec() {
+  return {"threads", true, "threads of the solve (and of the engine's steps): 0 = all cores (OMP_NUM_THREADS or the machine; default 0)", "N"};
+}
+
+int threads_flag(const Arguments& args) { return args.integer("threads", 0, 0); }
 
 }  // namespace nscd::cli

@@ -137,7 +137,9 @@ std::vector<std::string> biaxial_argv(const SweepSettings& s, const Run& run) {
 }
 
 // Starts argv[0] with stdout and stderr appended to `log`, and NSCD_EXIT_WITH_PARENT set
-// to this process's id; -1 when it cannot be started.
+// to this process's id; -1 when it cannot be started. The sweep's parallelism is its runs:
+// each run gets OMP_NUM_THREADS=1 (one thread per run, StepOptions::threads) unless the
+// sweep's environment sets OMP_NUM_THREADS.
 pid_t spawn(const std::vector<std::string>& argv, const fs::path& log) {
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
@@ -151,6 +153,8 @@ pid_t spawn(const std::vector<std::string>& argv, const fs::path& log) {
   for (char** e = environ; *e; ++e)
     if (std::strncmp(*e, kExitWithParent, std::strlen(kExitWithParent)) != 0) env.push_back(*e);
   env.push_back(const_cast<char*>(parent.c_str()));
+  static char one_thread[] = "OMP_NUM_THREADS=1";
+  if (std::getenv("OMP_NUM_THREADS") == nullptr) env.push_back(one_thread);
   env.push_back(nullptr);
   pid_t pid = -1;
   const int rc = posix_spawn(&pid, args[0], &actions, nullptr, args.data(), env.data());

@@ -90,6 +90,8 @@ BiaxialParameters BiaxialParameters::from_config(Config& c) {
   p.tolerance = c.real("tolerance", p.tolerance);
   p.max_iterations = c.integer("max_iterations", p.max_iterations);
   p.anderson_memory = c.integer("anderson_memory", p.anderson_memory);
+  p.threads = c.integer("threads", p.threads);
+  p.sweep = c.text("sweep", p.sweep);
   p.alert_fraction = c.real("alert_fraction", p.alert_fraction);
   p.overlap_correction = c.real("overlap_correction", p.overlap_correction);
   p.overlap_removal = c.text("overlap_removal", p.overlap_removal);
@@ -143,6 +145,9 @@ std::string BiaxialParameters::validate() const {
   else if (max_iterations < 1) m << "max_iterations must be >= 1";
   else if (shear_ramp_steps < 0) m << "shear_ramp_steps must be >= 0 (got " << shear_ramp_steps << ")";
   else if (anderson_memory < 0) m << "anderson_memory must be >= 0 (got " << anderson_memory << ")";
+  else if (threads < 0) m << "threads must be >= 0 (0: all cores; got " << threads << ")";
+  else if (SweepOrder order; !parse_sweep_order(sweep, order))
+    m << "sweep: '" << sweep << "' is not one of forward, backward, symmetric, shuffled, coloured, domains";
   else if (compaction_check_every < 1 || compaction_max_steps < 1) m << "compaction_check_every and compaction_max_steps must be >= 1";
   else if (series_every < 1 || checkpoint_every < 1) m << "series_every and checkpoint_every must be >= 1";
   else if (xdmf != 0 && xdmf != 1) m << "xdmf must be 0 or 1 (got " << xdmf << ")";
@@ -248,6 +253,8 @@ StepOptions biaxial_step_options(const BiaxialParameters& p) {
   o.solver_options.tolerance = p.tolerance;
   o.solver_options.max_iterations = p.max_iterations;
   o.solver_options.nsgs.anderson_memory = p.anderson_memory;
+  parse_sweep_order(p.sweep, o.solver_options.nsgs.sweep);
+  o.threads = p.threads;
   // check_every and nsgs.skip_after: the engine's (time_stepping_solver_options).
   o.friction.set(0, 0, 0.0);
   o.friction.set(0, 1, 0.0);
@@ -491,6 +498,9 @@ void BiaxialRun::open_checkpoint() {
   Snapshot& snap = *read;
   state_ = from_metadata(snap.metadata, checkpoint_.string());
   sim_ = std::make_unique<Simulation>(std::move(snap.simulation));
+  StepOptions options = sim_->options();  // threads are not in a checkpoint: this run's
+  options.threads = p_.threads;
+  sim_->set_options(options);
   series_.read((dir_ / "series.csv").string());
   series_.truncate_after(sim_->step_index());
 }

@@ -64,6 +64,11 @@ struct BiaxialParameters {
   // (1.97e-5 against 2.09e-5 s per particle-step) in its residual state (docs/results/engine.md),
   // so the paper preset keeps plain sweeps.
   int anderson_memory = 2;
+  // Threads of each step (StepOptions::threads; 0: all cores, OMP_NUM_THREADS or the
+  // machine) and nsgs' sweep order (forward, ..., coloured, domains: the parallel sweeps). The
+  // steps do not depend on threads; a resumed run takes this value from parameters.toml.
+  int threads = 0;
+  std::string sweep = "forward";
   double alert_fraction = 0.2;         // alert distance / r_min
   double overlap_correction = 0.05;    // fraction of an overlap removed per step (StepOptions)
   std::string overlap_removal = "velocity";  // how: velocity | projection (StepOptions::overlap_removal)
