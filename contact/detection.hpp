@@ -53,7 +53,7 @@ class ContactDetector {
   // Finds every contact of `bodies` (gap < alert distance) into `out` (cleared first;
   // impulses zero). Body pairs of two walls, or of two bodies with all DOFs imposed,
   // are skipped. Contacts are ordered by (body_i, body_j, feature); i > j is not implied.
-  // threads: the narrow phase in parallel over chunks of particles (0 = all cores); the
+  // threads: the narrow phase in parallel over chunks of particles (0 = OMP_NUM_THREADS if set, else 1); the
   // contacts are the same, in the same order, for any thread count.
   void detect(const Bodies& bodies, const DetectionOptions& options, Contacts& out, int threads = 1);
   const DetectionStats& stats() const { return stats_; }

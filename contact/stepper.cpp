@@ -132,7 +132,7 @@ std::string StepOptions::validate() const {
   else if (!fallback_solver.empty() && find_solver(fallback_solver) == nullptr)
     msg << "fallback_solver: unknown backend '" << fallback_solver << "' (known: " << solver_names() << ")";
   else if (threads < 0)
-    msg << "threads must be >= 0 (0: all cores; got " << threads << ")";
+    msg << "threads must be >= 0 (0: OMP_NUM_THREADS if set, else 1; got " << threads << ")";
   else if (fallback_max_iterations < 1)
     msg << "fallback_max_iterations must be >= 1 (got " << fallback_max_iterations << ")";
   else if (const std::string s = solver_options.validate(); !s.empty())

@@ -128,8 +128,8 @@ struct StepOptions {
   // The steps are the same either way (those iterates never read W).
   bool assemble_delassus = false;
   // Threads of a step (OpenMP): detection, assembly and the solve (it replaces
-  // solver_options.threads). 0 = all that OpenMP gives (OMP_NUM_THREADS, else the
-  // machine's cores). The steps do not depend on it (bit for bit), so it is not part of
+  // solver_options.threads). 0 = OMP_NUM_THREADS when it is set, else 1
+  // (resolved_threads()). The steps do not depend on it (bit for bit), so it is not part of
   // a checkpoint: a resumed run takes the threads it is given.
   int threads = 0;                                // >= 0
 

@@ -6,6 +6,7 @@
 // combined in block order (block_sum), never by an OpenMP reduction, whose order of
 // combination depends on the threads.
 
+#include <cstdlib>
 #include <algorithm>
 #include <vector>
 
@@ -15,11 +16,16 @@
 
 namespace nscd {
 
-// The threads a parallel loop runs on: `requested`, or all that OpenMP gives when 0
-// (omp_get_max_threads(): OMP_NUM_THREADS, else the cores). 1 without OpenMP.
+// The threads a parallel loop runs on: `requested` when > 0; for 0, OMP_NUM_THREADS when it
+// is set (omp_get_max_threads()), else 1. More threads are opt-in because on the 2-core
+// machine of docs/results/threads.md two threads were slower than one (0.62x to 0.69x),
+// and several times slower with libgomp's spinning barriers when the machine is shared.
+// 1 without OpenMP.
 inline int thread_count(int requested) {
 #ifdef _OPENMP
-  return requested > 0 ? requested : omp_get_max_threads();
+  if (requested > 0) return requested;
+  static const bool from_environment = std::getenv("OMP_NUM_THREADS") != nullptr;
+  return from_environment ? omp_get_max_threads() : 1;
 #else
   (void)requested;
   return 1;

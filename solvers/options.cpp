@@ -61,7 +61,7 @@ std::string SolverOptions::validate() const {
   else if (check_every < 1)
     msg << "check_every must be >= 1 (got " << check_every << ")";
   else if (threads < 0)
-    msg << "threads must be >= 0 (0: all cores; got " << threads << ")";
+    msg << "threads must be >= 0 (0: OMP_NUM_THREADS if set, else 1; got " << threads << ")";
   else if (!(nsgs.relaxation > 0.0 && nsgs.relaxation < 2.0))
     msg << "nsgs.relaxation must be in (0, 2) (got " << nsgs.relaxation << ")";
   else if (nsgs.domains < 1)

@@ -30,8 +30,8 @@ enum class SweepOrder { forward, backward, symmetric, shuffled, coloured, domain
 const char* sweep_order_name(SweepOrder order);
 // Parses "forward" | "backward" | "symmetric" | "shuffled" | "coloured" | "domains"; false otherwise.
 bool parse_sweep_order(const std::string& text, SweepOrder& order);
-// The threads a `threads` option stands for: itself when > 0, else all that OpenMP gives
-// (OMP_NUM_THREADS, else the machine's cores).
+// The threads a `threads` option stands for: itself when > 0, else OMP_NUM_THREADS when it
+// is set, else 1 (formulation/parallel.hpp says why).
 int resolved_threads(int threads);
 
 // How nsgs updates one contact (SolverOptions::Nsgs::step_rule).
@@ -56,8 +56,8 @@ struct SolverOptions {
   // (formulation/problem.hpp); the report's message says how M was read.
   TriangularMassReading triangular_mass = TriangularMassReading::symmetric_half;
   // Threads of the backend's parallel loops (OpenMP): the error evaluation, nsgs' coloured
-  // sweep, the matrix-vector products of pg and fb-newton. 0 = all that OpenMP gives
-  // (OMP_NUM_THREADS, else the machine's cores). The result does not depend on it: every
+  // sweep, the matrix-vector products of pg and fb-newton. 0 = OMP_NUM_THREADS when it is
+  // set, else 1 (resolved_threads()). The result does not depend on it: every
   // parallel sum is made of fixed blocks added in block order.
   int threads = 0;                         // >= 0
 

@@ -56,7 +56,7 @@ const std::vector<cli::OptionSpec>& bench_step_options() {
       {"fallback", true, "with --from: the hybrid policy's second backend (StepOptions::fallback_solver; default: the run's, none: off)", "NAME"},
       {"dump-steps", true, "with --from: write these shear steps' local problems (1-based) as RUN/dumps/shear_step_N.hdf5 (NAME_step_N.hdf5 with --snapshot)", "N,..."},
       {"dump-unconverged", true, "with --from: also write the first K other timed steps that end above the tolerance (at the sweep cap), named as --dump-steps (default 0)", "K"},
-      {"threads", true, "thread counts to time, each from the same start (0 = all cores; default 0); with more than one, the speed-up per phase over the first and whether the steps gave the same bits", "N,..."},
+      {"threads", true, "thread counts to time, each from the same start (0 = OMP_NUM_THREADS if set, else 1; default 0); with more than one, the speed-up per phase over the first and whether the steps gave the same bits", "N,..."},
       {"dump-form", true, "with --from: local (W, q; default) or global (M, H, f, w: the same problem in a file 3.5 times smaller)", "FORM"},
       {"help", false, "show this help"},
     };
@@ -106,7 +106,7 @@ void print_row(int n, const Totals& t, int threads) {
               t.unconverged, t.fallbacks, t.worst_error, threads);
 }
 
-// --threads N,...: the counts to time (0 = all cores), each resolved.
+// --threads N,...: the counts to time (0 = OMP_NUM_THREADS if set, else 1), each resolved.
 std::vector<int> thread_counts(const cli::Arguments& args) {
   std::vector<int> counts;
   for (const std::string& text : args.list("threads", "0")) {

@@ -72,7 +72,7 @@ void apply_nsgs_flags(const Arguments& args, SolverOptions::Nsgs& nsgs) {
 namespace nscd::cli {
 
 OptionSpec threads_flag_spec() {
-  return {"threads", true, "threads of the solve (and of the engine's steps): 0 = all cores (OMP_NUM_THREADS or the machine; default 0)", "N"};
+  return {"threads", true, "threads of the solve (and of the engine's steps): 0 = OMP_NUM_THREADS if set, else 1 (default 0)", "N"};
 }
 
 int threads_flag(const Arguments& args) { return args.integer("threads", 0, 0); }

@@ -18,7 +18,7 @@ std::vector<OptionSpec> nsgs_flag_specs(const SolverOptions::Nsgs& defaults);
 // when a value is not valid.
 void apply_nsgs_flags(const Arguments& args, SolverOptions::Nsgs& nsgs);
 
-// --threads N (0 = all cores: OMP_NUM_THREADS or the machine), for the commands that
+// --threads N (0 = OMP_NUM_THREADS if set, else 1), for the commands that
 // solve or step; threads_flag() reads it (default 0), throwing UsageError when N < 0.
 OptionSpec threads_flag_spec();
 int threads_flag(const Arguments& args);

@@ -145,7 +145,7 @@ std::string BiaxialParameters::validate() const {
   else if (max_iterations < 1) m << "max_iterations must be >= 1";
   else if (shear_ramp_steps < 0) m << "shear_ramp_steps must be >= 0 (got " << shear_ramp_steps << ")";
   else if (anderson_memory < 0) m << "anderson_memory must be >= 0 (got " << anderson_memory << ")";
-  else if (threads < 0) m << "threads must be >= 0 (0: all cores; got " << threads << ")";
+  else if (threads < 0) m << "threads must be >= 0 (0: OMP_NUM_THREADS if set, else 1; got " << threads << ")";
   else if (SweepOrder order; !parse_sweep_order(sweep, order))
     m << "sweep: '" << sweep << "' is not one of forward, backward, symmetric, shuffled, coloured, domains";
   else if (compaction_check_every < 1 || compaction_max_steps < 1) m << "compaction_check_every and compaction_max_steps must be >= 1";

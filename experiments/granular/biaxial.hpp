@@ -64,8 +64,8 @@ struct BiaxialParameters {
   // (1.97e-5 against 2.09e-5 s per particle-step) in its residual state (docs/results/engine.md),
   // so the paper preset keeps plain sweeps.
   int anderson_memory = 2;
-  // Threads of each step (StepOptions::threads; 0: all cores, OMP_NUM_THREADS or the
-  // machine) and nsgs' sweep order (forward, ..., coloured, domains: the parallel sweeps). The
+  // Threads of each step (StepOptions::threads; 0: OMP_NUM_THREADS when it is set, else
+  // 1) and nsgs' sweep order (forward, ..., coloured, domains: the parallel sweeps). The
   // steps do not depend on threads; a resumed run takes this value from parameters.toml.
   int threads = 0;
   std::string sweep = "forward";
