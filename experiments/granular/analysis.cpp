@@ -338,7 +338,7 @@ std::vector<int> wall_bodies(const Bodies& bodies) {
   return walls;
 }
 
-BoxGeometry box_inner_faces(const Bodies& bodies) {
+BoxWalls box_walls(const Bodies& bodies) {
   std::vector<int> horizontal, vertical;
   for (int b : wall_bodies(bodies)) {
     const double angle = angle_modulo_pi(bodies.theta[b]);
@@ -351,13 +351,15 @@ BoxGeometry box_inner_faces(const Bodies& bodies) {
   }
   if (horizontal.size() != 2 || vertical.size() != 2)
     throw std::invalid_argument("analysis: a box needs two horizontal and two vertical walls");
-  auto below = [&](int a, int b) { return bodies.y[a] < bodies.y[b]; };
-  auto left = [&](int a, int b) { return bodies.x[a] < bodies.x[b]; };
-  std::sort(horizontal.begin(), horizontal.end(), below);
-  std::sort(vertical.begin(), vertical.end(), left);
-  return {bodies.x[vertical[0]] + bodies.radius[vertical[0]], bodies.x[vertical[1]] - bodies.radius[vertical[1]],
-          bodies.y[horizontal[0]] + bodies.radius[horizontal[0]],
-          bodies.y[horizontal[1]] - bodies.radius[horizontal[1]]};
+  if (bodies.y[horizontal[0]] > bodies.y[horizontal[1]]) std::swap(horizontal[0], horizontal[1]);
+  if (bodies.x[vertical[0]] > bodies.x[vertical[1]]) std::swap(vertical[0], vertical[1]);
+  return {vertical[0], horizontal[0], vertical[1], horizontal[1]};
+}
+
+BoxGeometry box_inner_faces(const Bodies& bodies) {
+  const BoxWalls w = box_walls(bodies);
+  return {bodies.x[w.left] + bodies.radius[w.left], bodies.x[w.right] - bodies.radius[w.right],
+          bodies.y[w.bottom] + bodies.radius[w.bottom], bodies.y[w.top] - bodies.radius[w.top]};
 }
 
 Strains strains(const BoxGeometry& box, const BoxGeometry& box0) {

@@ -59,9 +59,16 @@ struct BoxGeometry {
 // Indices of the bodies whose shape is wall, in increasing order.
 std::vector<int> wall_bodies(const Bodies& bodies);
 
-// The box formed by exactly two horizontal and two vertical walls (theta = 0 or pi/2
-// modulo pi, within 1e-9 rad): inner faces = wall centre line -+ its half thickness.
-// Throws std::invalid_argument for any other set of walls.
+// Body indices of the four walls of a box: exactly two horizontal and two vertical walls
+// (theta = 0 or pi/2 modulo pi, within 1e-9 rad), the vertical ones told apart by x, the
+// horizontal ones by y. Throws std::invalid_argument for any other set of walls.
+struct BoxWalls {
+  int left = -1, bottom = -1, right = -1, top = -1;
+};
+BoxWalls box_walls(const Bodies& bodies);
+
+// The box of box_walls(): inner faces = wall centre line -+ its half thickness.
+// Throws std::invalid_argument as box_walls() does.
 BoxGeometry box_inner_faces(const Bodies& bodies);
 
 // ---------------------------------------------------------------- strains (section III)

@@ -12,14 +12,7 @@ const std::array<const char*, 4> kWallNames = {"left", "bottom", "right", "top"}
 
 namespace {
 
-constexpr double pi = 3.14159265358979323846;
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
-
-double angle_modulo_pi(double angle) {
-  double a = std::fmod(angle, pi);
-  if (a < 0.0) a += pi;
-  return a >= pi ? 0.0 : a;
-}
 
 double ratio_or_nan(double numerator, double denominator) {
   return denominator != 0.0 && std::isfinite(denominator) ? numerator / denominator : nan;
@@ -35,24 +28,6 @@ SeriesStatistics statistics(const std::vector<double>& values) {
 }
 
 }  // namespace
-
-BoxWalls box_walls(const Bodies& bodies) {
-  std::vector<int> horizontal, vertical;
-  for (int b : wall_bodies(bodies)) {
-    const double angle = angle_modulo_pi(bodies.theta[b]);
-    if (std::min(angle, pi - angle) < 1e-9)
-      horizontal.push_back(b);
-    else if (std::abs(angle - 0.5 * pi) < 1e-9)
-      vertical.push_back(b);
-    else
-      throw std::invalid_argument("quasi-static check: wall " + std::to_string(b) + " is neither horizontal nor vertical");
-  }
-  if (horizontal.size() != 2 || vertical.size() != 2)
-    throw std::invalid_argument("quasi-static check: a box needs two horizontal and two vertical walls");
-  if (bodies.y[horizontal[0]] > bodies.y[horizontal[1]]) std::swap(horizontal[0], horizontal[1]);
-  if (bodies.x[vertical[0]] > bodies.x[vertical[1]]) std::swap(vertical[0], vertical[1]);
-  return {vertical[0], horizontal[0], vertical[1], horizontal[1]};
-}
 
 WallLoads wall_loads(const Contacts& contacts, double time_step, const BoxWalls& walls) {
   if (!(time_step > 0.0)) throw std::invalid_argument("quasi-static check: time_step must be > 0");

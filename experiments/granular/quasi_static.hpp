@@ -39,14 +39,6 @@
 
 namespace nscd {
 
-// Body indices of the four walls of a box, found by geometry as box_inner_faces()
-// does (the vertical walls by x, the horizontal ones by y). Throws std::invalid_argument
-// for any set of walls other than two horizontal and two vertical ones.
-struct BoxWalls {
-  int left = -1, bottom = -1, right = -1, top = -1;
-};
-BoxWalls box_walls(const Bodies& bodies);
-
 // Loads (N, compression positive) of the four walls, from the contacts' impulses.
 struct WallLoads {
   double left = 0, bottom = 0, right = 0, top = 0;
