@@ -626,7 +626,7 @@ StepReport Simulation::advance() {
     build_contact_operator(d);
     // A backend that sweeps on the factors W = H^T M^-1 H (nsgs) gets them, and W only
     // when StepOptions::assemble_delassus (else local_problem() assembles it on demand).
-    const bool factored = entry_->uses_factors && solve_options_.nsgs.use_factors;
+    const bool factored = entry_->reads_factors_with(solve_options_);
     const bool skip_w = factored && !options_.assemble_delassus;
     bool assembled = mass_current_;
     if (assembled && skip_w) {

@@ -12,4 +12,6 @@ if(NSCD_WITH_NLOPT)
   target_link_libraries(nscd_solvers PRIVATE NLopt::nlopt)
   target_compile_definitions(nscd_solvers PRIVATE NSCD_WITH_NLOPT=1)
 endif()
-nscd_public_headers(solvers solver.hpp options.hpp report.hpp solve.hpp defaults.hpp)
+nscd_public_headers(solvers solver.hpp options.hpp report.hpp solve.hpp defaults.hpp
+                    nsgs_options.hpp fb_newton_options.hpp lemke_options.hpp nlopt_options.hpp pg_options.hpp
+                    ipm_options.hpp)

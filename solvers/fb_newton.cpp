@@ -51,8 +51,8 @@
 #include "formulation/cone.hpp"
 #include "formulation/error.hpp"
 #include "formulation/lcp.hpp"
-#include "solvers/backends.hpp"
 #include "solvers/monitor.hpp"
+#include "solvers/solver.hpp"
 
 #include <Eigen/KLUSupport>
 #include <Eigen/UmfPackSupport>
@@ -62,8 +62,13 @@
 #include <cstdio>
 #include <limits>
 #include <vector>
+#include <sstream>
 
 namespace nscd {
+
+// The sweeps of the warm-up and of the fallback: nsgs (solvers/nsgs.cpp), a declared
+// dependency of this backend.
+const SolverEntry& nsgs_entry();
 
 namespace {
 
@@ -83,8 +88,10 @@ constexpr double kShortStep = 0.125;
 class FbNewtonSolver final : public Solver {
  public:
   std::string name() const override { return "fb-newton"; }
-  SolverReport solve(const LocalProblem& problem, const SolverOptions& options,
-                     Solution& solution) override;
+
+ protected:
+  Vector iterate(const LocalProblem& problem, const SolverOptions& options, SolveMonitor& monitor,
+                 SolverReport& report) override;
 };
 
 // Position of entry (row, col) in a compressed column-major matrix that stores it.
@@ -403,9 +410,8 @@ class SocFischerBurmeister {
 // ---------------------------------------------------------------------------------
 // The Newton iteration, shared by the 2D and 3D models.
 template <class Model>
-SolverReport newton_solve(Model& model, const LocalProblem& problem, const SolverOptions& options,
-                          Solution& solution, SolverReport report) {
-  SolveMonitor monitor(options, report);
+Vector newton_solve(Model& model, const LocalProblem& problem, const SolverOptions& options, SolveMonitor& monitor,
+                    SolverReport& report) {
   const SolverOptions::FbNewton& settings = options.fb_newton;
   const int m = problem.size(), n = model.unknowns();
 
@@ -435,8 +441,7 @@ SolverReport newton_solve(Model& model, const LocalProblem& problem, const Solve
   };
 
   // nsgs sweeps from the current r (warm-up and fallback); z follows.
-  const SolverEntry* nsgs_entry = find_solver("nsgs");
-  std::unique_ptr<Solver> nsgs = nsgs_entry ? nsgs_entry->make() : nullptr;
+  std::unique_ptr<Solver> nsgs = nsgs_entry().make();
   SolverOptions sweep_options = options;
   sweep_options.record_history = false;
   sweep_options.verbosity = 0;
@@ -519,30 +524,51 @@ SolverReport newton_solve(Model& model, const LocalProblem& problem, const Solve
   // Return the best iterate (as impulses) with its exact u and error.
   Vector best_r(m);
   model.impulses(best_z, best_r);
-  finish_local_solve(problem, options, best_r, solution, report);
-  if (options.verbosity >= 1)
-    std::fprintf(stderr, "[fb-newton] %s: %d Newton steps, err %.3e\n", to_string(report.status),
-                 report.iterations, report.error);
-  monitor.finish();
-  return report;
+  return best_r;
 }
 
-SolverReport FbNewtonSolver::solve(const LocalProblem& problem, const SolverOptions& options,
-                                   Solution& solution) {
-  SolverReport report;
-  report.solver = name();
-  if (!check_inputs(problem, options, report)) return report;
+Vector FbNewtonSolver::iterate(const LocalProblem& problem, const SolverOptions& options, SolveMonitor& monitor,
+                               SolverReport& report) {
   const Vector omega = contact_scales(problem);
   if (problem.dimension == 2) {
     LcpFischerBurmeister model(problem, omega);
-    return newton_solve(model, problem, options, solution, std::move(report));
+    return newton_solve(model, problem, options, monitor, report);
   }
   SocFischerBurmeister model(problem, omega, resolved_threads(options.threads));
-  return newton_solve(model, problem, options, solution, std::move(report));
+  return newton_solve(model, problem, options, monitor, report);
 }
 
 }  // namespace
 
-std::unique_ptr<Solver> make_fb_newton_solver() { return std::make_unique<FbNewtonSolver>(); }
+std::string FbNewtonOptions::validate() const {
+  const FbNewtonOptions& fb_newton = *this;  // the messages name the options as SolverOptions holds them
+  std::ostringstream msg;
+  if (fb_newton.warmup_sweeps < 0)
+    msg << "fb_newton.warmup_sweeps must be >= 0 (got " << fb_newton.warmup_sweeps << ")";
+  else if (!(fb_newton.regularization >= 0.0) || !std::isfinite(fb_newton.regularization))
+    msg << "fb_newton.regularization must be a finite number >= 0 (got " << fb_newton.regularization << ")";
+  else if (!(fb_newton.max_regularization >= fb_newton.regularization) || !std::isfinite(fb_newton.max_regularization))
+    msg << "fb_newton.max_regularization must be a finite number >= fb_newton.regularization (got "
+        << fb_newton.max_regularization << ")";
+  else if (fb_newton.regularization_increases < 0)
+    msg << "fb_newton.regularization_increases must be >= 0 (got " << fb_newton.regularization_increases << ")";
+  else if (fb_newton.max_line_search < 1)
+    msg << "fb_newton.max_line_search must be >= 1 (got " << fb_newton.max_line_search << ")";
+  else if (!(fb_newton.armijo > 0.0 && fb_newton.armijo < 1.0))
+    msg << "fb_newton.armijo must be in (0, 1) (got " << fb_newton.armijo << ")";
+  else if (fb_newton.fallback_sweeps < 1)
+    msg << "fb_newton.fallback_sweeps must be >= 1 (got " << fb_newton.fallback_sweeps << ")";
+  return msg.str();
+}
+
+const SolverEntry& fb_newton_entry() {
+  static const SolverEntry entry{
+      .name = "fb-newton",
+      .description = "semismooth Newton on the Fischer-Burmeister function (2D: LCP form, 3D: second-order cone), proximal regularisation, Armijo line search, nsgs warm-up",
+      .make = [] { return std::make_unique<FbNewtonSolver>(); },
+      .validate_options = [](const SolverOptions& options) { return options.fb_newton.validate(); },
+  };
+  return entry;
+}
 
 }  // namespace nscd

@@ -55,8 +55,8 @@
 
 #include "formulation/delassus.hpp"
 #include "formulation/error.hpp"
-#include "solvers/backends.hpp"
 #include "solvers/monitor.hpp"
+#include "solvers/solver.hpp"
 
 #include <Eigen/CholmodSupport>
 #include <Eigen/UmfPackSupport>
@@ -67,6 +67,7 @@
 #include <cstdio>
 #include <limits>
 #include <vector>
+#include <sstream>
 
 namespace nscd {
 
@@ -609,9 +610,12 @@ void run_interior_point(Form& form, const ConeRays& rays, const Vector& warm_lam
 class IpmSolver final : public Solver {
  public:
   std::string name() const override { return "ipm"; }
-  SolverReport solve(const LocalProblem& problem, const SolverOptions& options, Solution& solution) override;
   SolverReport solve_global(const GlobalProblem& problem, const SolverOptions& options,
                             Solution& solution) override;
+
+ protected:
+  Vector iterate(const LocalProblem& problem, const SolverOptions& options, SolveMonitor& monitor,
+                 SolverReport& report) override;
 };
 
 // diag(M^-1) read off the factors (G = M^-1 H entry by entry) when M is diagonal; empty
@@ -712,29 +716,22 @@ Vector interior_point_impulses(Form& form, const ConeRays& rays, const Scaling& 
   return scale.impulse * best_scaled;
 }
 
-SolverReport IpmSolver::solve(const LocalProblem& problem, const SolverOptions& options, Solution& solution) {
-  SolverReport report;
-  report.solver = name();
-  if (!check_inputs(problem, options, report)) return report;
-  SolveMonitor monitor(options, report);
+Vector IpmSolver::iterate(const LocalProblem& problem, const SolverOptions& options, SolveMonitor& monitor,
+                          SolverReport& report) {
   const int d = problem.dimension, nc = problem.contacts(), m = problem.size();
   ConeRays rays{d, nc, d == 1 ? 1 : 2, &problem.mu};
   Vector best_r = Vector::Zero(m);
   if (nc == 0) {
     report.status = SolverStatus::converged;
     report.message = "converged (no contacts)";
-    finish_local_solve(problem, options, best_r, solution, report);
-    monitor.finish();
-    return report;
+    return best_r;
   }
   // A warm start that already meets the tolerance is returned as it is (0 iterations).
   if (options.warm_start.size() == m) {
     const double warm_error = local_error(problem, options.warm_start).error;
     if (warm_error <= options.tolerance) {
       monitor.record(0, warm_error);
-      finish_local_solve(problem, options, options.warm_start, solution, report);
-      monitor.finish();
-      return report;
+      return options.warm_start;
     }
   }
   const double qnorm = problem.q.norm();
@@ -776,12 +773,7 @@ SolverReport IpmSolver::solve(const LocalProblem& problem, const SolverOptions& 
     ContactForm form(rays, Ws, qs, options.ipm.damping, options.ipm.linearise_friction);
     best_r = interior_point_impulses(form, rays, scale, qnorm, options, monitor, report);
   }
-  finish_local_solve(problem, options, best_r, solution, report);
-  if (options.verbosity >= 1)
-    std::fprintf(stderr, "[ipm] %s: %d iterations, err %.3e\n", to_string(report.status), report.iterations,
-                 report.error);
-  monitor.finish();
-  return report;
+  return best_r;
 }
 
 // Global problems in the body form with M as given (no Delassus operator). An M that
@@ -854,6 +846,30 @@ SolverReport IpmSolver::solve_global(const GlobalProblem& problem, const SolverO
 
 }  // namespace
 
-std::unique_ptr<Solver> make_ipm_solver() { return std::make_unique<IpmSolver>(); }
+std::string IpmOptions::validate() const {
+  const IpmOptions& ipm = *this;  // the messages name the options as SolverOptions holds them
+  std::ostringstream msg;
+  if (!(ipm.step_fraction > 0.0 && ipm.step_fraction < 1.0))
+    msg << "ipm.step_fraction must be in (0, 1) (got " << ipm.step_fraction << ")";
+  else if (!(ipm.initial_slack > 0.0) || !(ipm.warm_start_shift > 0.0) || !(ipm.damping >= 0.0) ||
+           !(ipm.smoothing >= 0.0))
+    msg << "ipm.initial_slack and ipm.warm_start_shift must be > 0, ipm.damping and ipm.smoothing >= 0";
+  else if (ipm.stall_iterations < 1)
+    msg << "ipm.stall_iterations must be >= 1 (got " << ipm.stall_iterations << ")";
+  return msg.str();
+}
+
+const SolverEntry& ipm_entry() {
+  static const SolverEntry entry{
+      .name = "ipm",
+      .description = "primal-dual interior point (Mehrotra) on the 2D polyhedral cones, De Saxce's term linearised (semismooth), Newton systems in body form when M is known",
+      .make = [] { return std::make_unique<IpmSolver>(); },
+      .supports_1d = true,
+      .supports_3d = false,
+      .uses_factors = true,
+      .validate_options = [](const SolverOptions& options) { return options.ipm.validate(); },
+  };
+  return entry;
+}
 
 }  // namespace nscd

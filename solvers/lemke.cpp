@@ -21,14 +21,15 @@
 #include "formulation/cone.hpp"
 #include "formulation/error.hpp"
 #include "formulation/lcp.hpp"
-#include "solvers/backends.hpp"
 #include "solvers/monitor.hpp"
+#include "solvers/solver.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
 #include <vector>
+#include <sstream>
 
 namespace nscd {
 
@@ -154,16 +155,14 @@ class LemkeTableau {
 class LemkeSolver final : public Solver {
  public:
   std::string name() const override { return "lemke"; }
-  SolverReport solve(const LocalProblem& problem, const SolverOptions& options,
-                     Solution& solution) override;
+
+ protected:
+  Vector iterate(const LocalProblem& problem, const SolverOptions& options, SolveMonitor& monitor,
+                 SolverReport& report) override;
 };
 
-SolverReport LemkeSolver::solve(const LocalProblem& problem, const SolverOptions& options,
-                                Solution& solution) {
-  SolverReport report;
-  report.solver = name();
-  if (!check_inputs(problem, options, report)) return report;
-  SolveMonitor monitor(options, report);
+Vector LemkeSolver::iterate(const LocalProblem& problem, const SolverOptions& options, SolveMonitor& monitor,
+                            SolverReport& report) {
   const int m = problem.size();
 
   // Iteration 0: the warm start (projected onto K) or r = 0. Lemke's method itself
@@ -238,14 +237,29 @@ SolverReport LemkeSolver::solve(const LocalProblem& problem, const SolverOptions
     }
   }
   report.iterations = pivots;
-
-  finish_local_solve(problem, options, best_r, solution, report);
-  monitor.finish();
-  return report;
+  return best_r;
 }
 
 }  // namespace
 
-std::unique_ptr<Solver> make_lemke_solver() { return std::make_unique<LemkeSolver>(); }
+std::string LemkeOptions::validate() const {
+  const LemkeOptions& lemke = *this;  // the messages name the options as SolverOptions holds them
+  std::ostringstream msg;
+  if (!(lemke.zero_tolerance > 0.0 && lemke.zero_tolerance <= 1e-3))
+    msg << "lemke.zero_tolerance must be in (0, 1e-3] (got " << lemke.zero_tolerance << ")";
+  return msg.str();
+}
+
+const SolverEntry& lemke_entry() {
+  static const SolverEntry entry{
+      .name = "lemke",
+      .description = "Lemke's complementary pivoting on the 2D LCP, lexicographic anti-cycling, dense tableau (reference, small problems)",
+      .make = [] { return std::make_unique<LemkeSolver>(); },
+      .supports_3d = false,
+      .max_contacts = 400,
+      .validate_options = [](const SolverOptions& options) { return options.lemke.validate(); },
+  };
+  return entry;
+}
 
 }  // namespace nscd

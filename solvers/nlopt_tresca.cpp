@@ -27,8 +27,8 @@
 
 #include "formulation/cone.hpp"
 #include "formulation/error.hpp"
-#include "solvers/backends.hpp"
 #include "solvers/monitor.hpp"
+#include "solvers/solver.hpp"
 
 #include <nlopt.hpp>
 
@@ -37,6 +37,7 @@
 #include <limits>
 #include <string>
 #include <vector>
+#include <sstream>
 
 namespace nscd {
 
@@ -81,16 +82,14 @@ struct TrescaObjective {
 class NloptTrescaSolver final : public Solver {
  public:
   std::string name() const override { return "nlopt"; }
-  SolverReport solve(const LocalProblem& problem, const SolverOptions& options,
-                     Solution& solution) override;
+
+ protected:
+  Vector iterate(const LocalProblem& problem, const SolverOptions& options, SolveMonitor& monitor,
+                 SolverReport& report) override;
 };
 
-SolverReport NloptTrescaSolver::solve(const LocalProblem& problem, const SolverOptions& options,
-                                      Solution& solution) {
-  SolverReport report;
-  report.solver = name();
-  if (!check_inputs(problem, options, report)) return report;
-  SolveMonitor monitor(options, report);
+Vector NloptTrescaSolver::iterate(const LocalProblem& problem, const SolverOptions& options, SolveMonitor& monitor,
+                                  SolverReport& report) {
   const int nc = problem.contacts();
   const int m = problem.size();
 
@@ -187,14 +186,37 @@ SolverReport NloptTrescaSolver::solve(const LocalProblem& problem, const SolverO
   }
   report.iterations = iteration;
   if (!stopped) monitor.hit_max_iterations();
-
-  finish_local_solve(problem, options, best_r, solution, report);
-  monitor.finish();
-  return report;
+  return best_r;
 }
 
 }  // namespace
 
-std::unique_ptr<Solver> make_nlopt_solver() { return std::make_unique<NloptTrescaSolver>(); }
+std::string NloptOptions::validate() const {
+  const NloptOptions& nlopt = *this;  // the messages name the options as SolverOptions holds them
+  std::ostringstream msg;
+  if (!(nlopt.xtol_rel >= 0.0) || !(nlopt.ftol_rel >= 0.0))
+    msg << "nlopt.xtol_rel and nlopt.ftol_rel must be >= 0 (got " << nlopt.xtol_rel << ", "
+        << nlopt.ftol_rel << ")";
+  else if (nlopt.max_evaluations < 1)
+    msg << "nlopt.max_evaluations must be >= 1 (got " << nlopt.max_evaluations << ")";
+  else if (nlopt.vector_storage < 1)
+    msg << "nlopt.vector_storage must be >= 1 (got " << nlopt.vector_storage << ")";
+  else if (!(nlopt.subproblem_tolerance > 0.0) || !std::isfinite(nlopt.subproblem_tolerance))
+    msg << "nlopt.subproblem_tolerance must be a finite number > 0 (got " << nlopt.subproblem_tolerance << ")";
+  else if (!(nlopt.proximal >= 0.0) || !std::isfinite(nlopt.proximal))
+    msg << "nlopt.proximal must be a finite number >= 0 (got " << nlopt.proximal << ")";
+  return msg.str();
+}
+
+const SolverEntry& nlopt_entry() {
+  static const SolverEntry entry{
+      .name = "nlopt",
+      .description = "Tresca fixed point on the friction bound, each box-constrained QP by NLopt's L-BFGS (2D reference)",
+      .make = [] { return std::make_unique<NloptTrescaSolver>(); },
+      .supports_3d = false,
+      .validate_options = [](const SolverOptions& options) { return options.nlopt.validate(); },
+  };
+  return entry;
+}
 
 }  // namespace nscd

@@ -31,15 +31,16 @@
 #include "formulation/block_matrix.hpp"
 #include "formulation/error.hpp"
 #include "formulation/parallel.hpp"
-#include "solvers/backends.hpp"
 #include "solvers/contact_local_solve.hpp"
 #include "solvers/monitor.hpp"
+#include "solvers/solver.hpp"
 
 #include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <numeric>
 #include <random>
+#include <sstream>
 #include <type_traits>
 
 namespace nscd {
@@ -49,8 +50,10 @@ namespace {
 class NsgsSolver final : public Solver {
  public:
   std::string name() const override { return "nsgs"; }
-  SolverReport solve(const LocalProblem& problem, const SolverOptions& options,
-                     Solution& solution) override;
+
+ protected:
+  Vector iterate(const LocalProblem& problem, const SolverOptions& options, SolveMonitor& monitor,
+                 SolverReport& report) override;
 };
 
 // W as block rows (formulation/block_matrix.hpp): the update of contact a reads row a.
@@ -859,9 +862,8 @@ void coloured_sweep(Colouring& c, NsgsWork<D, Op>& work, double* r, bool skippin
 // `given`: the colouring of a problem already renumbered in colour order (solve_dimension),
 // or nullptr (coloured here when the sweep is coloured).
 template <int D, class Op>
-SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& options, Op& op,
-                         Solution& solution, SolverReport report, const Colouring* given = nullptr) {
-  SolveMonitor monitor(options, report);
+Vector solve_fixed(const LocalProblem& problem, const SolverOptions& options, Op& op, SolveMonitor& monitor,
+                   SolverReport& report, const Colouring* given = nullptr) {
   const int nc = problem.contacts();
   const int m = problem.size();
   std::vector<int> zero_updates(nc, 0);
@@ -1008,10 +1010,7 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
   }
   report.iterations = iteration;
   if (!stopped) monitor.hit_max_iterations();
-
-  finish_local_solve(problem, options, best_r, solution, report);
-  monitor.finish();
-  return report;
+  return best_r;
 }
 
 // The packed record sizes: two bodies' DOFs without and with rotations.
@@ -1037,15 +1036,15 @@ int most_dofs_per_contact(const DelassusFactors& factors, int d, int nc) {
 }
 
 template <int D, int K>
-SolverReport solve_packed(const LocalProblem& problem, const SolverOptions& options, Solution& solution,
-                          SolverReport report, const Colouring* given) {
+Vector solve_packed(const LocalProblem& problem, const SolverOptions& options, SolveMonitor& monitor,
+                    SolverReport& report, const Colouring* given) {
   const PackedFactors<D, K> packed(problem.factors, problem.contacts());
   if (packed.diagonal_mass) {
     Packed<D, K, true> op(packed);
-    return solve_fixed<D>(problem, options, op, solution, std::move(report), given);
+    return solve_fixed<D>(problem, options, op, monitor, report, given);
   }
   Packed<D, K, false> op(packed);
-  return solve_fixed<D>(problem, options, op, solution, std::move(report), given);
+  return solve_fixed<D>(problem, options, op, monitor, report, given);
 }
 
 // The columns of A (d per contact) in the contact order `order`: column d j + i of the
@@ -1085,20 +1084,20 @@ Vector renumbered(const Vector& x, const std::vector<int>& order, int d, bool fo
 // Sweeps on the factors of W when the problem has them and nsgs.use_factors, else on W.
 // `given`: the colouring of a problem renumbered in colour order (below), else nullptr.
 template <int D>
-SolverReport solve_dimension(const LocalProblem& problem, const SolverOptions& options, Solution& solution,
-                             SolverReport report, const Colouring* given = nullptr) {
+Vector solve_dimension(const LocalProblem& problem, const SolverOptions& options, SolveMonitor& monitor,
+                       SolverReport& report, const Colouring* given = nullptr) {
   const bool assembled = problem.W.rows() == problem.size();
   if (!assembled && !options.nsgs.use_factors) {
     report.status = SolverStatus::invalid_input;
     report.message = "nsgs.use_factors is off but W is not assembled (the problem carries only its factors)";
-    return report;
+    return {};
   }
   if ((options.nsgs.use_factors || !assembled) && !problem.factors.empty()) {
     if ((options.nsgs.sweep == SweepOrder::coloured || options.nsgs.sweep == SweepOrder::domains) &&
         given == nullptr) {
       // The coloured sweep on the factors: the problem renumbered in colour order (its
       // contact j is contact order[j]), so that a thread's block of a colour streams its
-      // records, impulses and velocities; the solution is numbered back. The same
+      // records, impulses and velocities; the best iterate is numbered back. The same
       // updates as without renumbering (only the order of the blocked sums differs).
       const Colouring::Conflicts conflicts = Colouring::dofs_of(problem.factors, D, problem.contacts());
       Colouring colouring = options.nsgs.sweep == SweepOrder::coloured
@@ -1116,42 +1115,108 @@ SolverReport solve_dimension(const LocalProblem& problem, const SolverOptions& o
         renumbered_options.warm_start = renumbered(options.warm_start, order, D, true);
       colouring.order.resize(order.size());
       std::iota(colouring.order.begin(), colouring.order.end(), 0);
-      Solution renumbered_solution;
-      report = solve_dimension<D>(renumbered_problem, renumbered_options, renumbered_solution, std::move(report),
-                                  &colouring);
-      solution = renumbered_solution;
-      solution.r = renumbered(renumbered_solution.r, order, D, false);
-      solution.u = renumbered(renumbered_solution.u, order, D, false);
-      return report;
+      const Vector best_r = solve_dimension<D>(renumbered_problem, renumbered_options, monitor, report, &colouring);
+      if (best_r.size() != problem.size()) return best_r;
+      return renumbered(best_r, order, D, false);
     }
     // Rigid bodies: two bodies' DOFs per contact, packed in records of K slots: 4 (2D
     // without rotations) or 6 (with), 6 or 12 in 3D; more DOFs per contact: CSC.
     if (options.nsgs.pack_factors) {
       const int most = most_dofs_per_contact(problem.factors, D, problem.contacts());
       if (most <= small_record<D>())
-        return solve_packed<D, small_record<D>()>(problem, options, solution, std::move(report), given);
+        return solve_packed<D, small_record<D>()>(problem, options, monitor, report, given);
       if (most <= large_record<D>())
-        return solve_packed<D, large_record<D>()>(problem, options, solution, std::move(report), given);
+        return solve_packed<D, large_record<D>()>(problem, options, monitor, report, given);
     }
     Factored<D> op(problem.factors, problem.contacts());
-    return solve_fixed<D>(problem, options, op, solution, std::move(report), given);
+    return solve_fixed<D>(problem, options, op, monitor, report, given);
   }
   BlockRows<D> op{BlockSparseMatrix::from_sparse(problem.W, D)};
-  return solve_fixed<D>(problem, options, op, solution, std::move(report));
+  return solve_fixed<D>(problem, options, op, monitor, report);
 }
 
-SolverReport NsgsSolver::solve(const LocalProblem& problem, const SolverOptions& options,
-                               Solution& solution) {
-  SolverReport report;
-  report.solver = name();
-  if (!check_inputs(problem, options, report)) return report;
-  if (problem.dimension == 1) return solve_dimension<1>(problem, options, solution, std::move(report));
-  if (problem.dimension == 2) return solve_dimension<2>(problem, options, solution, std::move(report));
-  return solve_dimension<3>(problem, options, solution, std::move(report));
+Vector NsgsSolver::iterate(const LocalProblem& problem, const SolverOptions& options, SolveMonitor& monitor,
+                           SolverReport& report) {
+  if (problem.dimension == 1) return solve_dimension<1>(problem, options, monitor, report);
+  if (problem.dimension == 2) return solve_dimension<2>(problem, options, monitor, report);
+  return solve_dimension<3>(problem, options, monitor, report);
 }
 
 }  // namespace
 
-std::unique_ptr<Solver> make_nsgs_solver() { return std::make_unique<NsgsSolver>(); }
+const char* step_rule_name(NsgsStepRule rule) {
+  switch (rule) {
+    case NsgsStepRule::exact: return "exact";
+    case NsgsStepRule::spectral: return "spectral";
+    case NsgsStepRule::trace: return "trace";
+    case NsgsStepRule::normal: return "normal";
+  }
+  return "?";
+}
+
+const char* sweep_order_name(SweepOrder order) {
+  switch (order) {
+    case SweepOrder::forward: return "forward";
+    case SweepOrder::backward: return "backward";
+    case SweepOrder::symmetric: return "symmetric";
+    case SweepOrder::shuffled: return "shuffled";
+    case SweepOrder::coloured: return "coloured";
+    case SweepOrder::domains: return "domains";
+  }
+  return "?";
+}
+
+bool parse_sweep_order(const std::string& text, SweepOrder& order) {
+  for (SweepOrder o : {SweepOrder::forward, SweepOrder::backward, SweepOrder::symmetric, SweepOrder::shuffled,
+                       SweepOrder::coloured, SweepOrder::domains})
+    if (text == sweep_order_name(o)) {
+      order = o;
+      return true;
+    }
+  return false;
+}
+
+bool parse_step_rule(const std::string& text, NsgsStepRule& rule) {
+  for (NsgsStepRule r : {NsgsStepRule::exact, NsgsStepRule::spectral, NsgsStepRule::trace, NsgsStepRule::normal})
+    if (text == step_rule_name(r)) {
+      rule = r;
+      return true;
+    }
+  return false;
+}
+
+std::string NsgsOptions::validate() const {
+  const NsgsOptions& nsgs = *this;  // the messages name the options as SolverOptions holds them
+  std::ostringstream msg;
+  if (!(nsgs.relaxation > 0.0 && nsgs.relaxation < 2.0))
+    msg << "nsgs.relaxation must be in (0, 2) (got " << nsgs.relaxation << ")";
+  else if (nsgs.domains < 1)
+    msg << "nsgs.domains must be >= 1 (got " << nsgs.domains << ")";
+  else if (nsgs.anderson_memory < 0 || nsgs.anderson_memory > 16)
+    msg << "nsgs.anderson_memory must be in [0, 16] (got " << nsgs.anderson_memory << ")";
+  else if (!(nsgs.anderson_restart_growth >= 1.0))
+    msg << "nsgs.anderson_restart_growth must be >= 1 (got " << nsgs.anderson_restart_growth << ")";
+  else if (nsgs.local_max_iterations < 1)
+    msg << "nsgs.local_max_iterations must be >= 1 (got " << nsgs.local_max_iterations << ")";
+  else if (nsgs.skip_after < 0 || nsgs.revisit_every < 1)
+    msg << "nsgs.skip_after must be >= 0 and nsgs.revisit_every >= 1 (got " << nsgs.skip_after << ", "
+        << nsgs.revisit_every << ")";
+  else if (nsgs.projection_steps < 1)
+    msg << "nsgs.projection_steps must be >= 1 (got " << nsgs.projection_steps << ")";
+  return msg.str();
+}
+
+const SolverEntry& nsgs_entry() {
+  static const SolverEntry entry{
+      .name = "nsgs",
+      .description = "nonlinear Gauss-Seidel over contacts with exact local solves (2D closed form, 3D slip-angle Newton)",
+      .make = [] { return std::make_unique<NsgsSolver>(); },
+      .supports_1d = true,
+      .uses_factors = true,
+      .reads_factors = [](const SolverOptions& options) { return options.nsgs.use_factors; },
+      .validate_options = [](const SolverOptions& options) { return options.nsgs.validate(); },
+  };
+  return entry;
+}
 
 }  // namespace nscd

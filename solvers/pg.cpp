@@ -40,13 +40,14 @@
 #include "formulation/block_matrix.hpp"
 #include "formulation/cone.hpp"
 #include "formulation/error.hpp"
-#include "solvers/backends.hpp"
 #include "solvers/monitor.hpp"
+#include "solvers/solver.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <sstream>
 
 namespace nscd {
 
@@ -55,8 +56,10 @@ namespace {
 class PgSolver final : public Solver {
  public:
   std::string name() const override { return "pg"; }
-  SolverReport solve(const LocalProblem& problem, const SolverOptions& options,
-                     Solution& solution) override;
+
+ protected:
+  Vector iterate(const LocalProblem& problem, const SolverOptions& options, SolveMonitor& monitor,
+                 SolverReport& report) override;
 };
 
 // Backtracking doublings of L per step (a factor 2^60: only a non-finite W' x+ gets there).
@@ -136,9 +139,8 @@ void scale_by_contact(BlockSparseMatrix& W, const Vector& mu, Vector& scale, Vec
 }
 
 template <int D>
-SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& options,
-                         Solution& solution, SolverReport report) {
-  SolveMonitor monitor(options, report);
+Vector solve_fixed(const LocalProblem& problem, const SolverOptions& options, SolveMonitor& monitor,
+                   SolverReport& report) {
   const SolverOptions::Pg& pg = options.pg;
   const int nc = problem.contacts();
   const int m = problem.size();
@@ -263,23 +265,37 @@ SolverReport solve_fixed(const LocalProblem& problem, const SolverOptions& optio
   }
   report.iterations = iteration;
   if (!stopped) monitor.hit_max_iterations();
-
-  finish_local_solve(problem, options, best_r, solution, report);
-  monitor.finish();
-  return report;
+  return best_r;
 }
 
-SolverReport PgSolver::solve(const LocalProblem& problem, const SolverOptions& options,
-                             Solution& solution) {
-  SolverReport report;
-  report.solver = name();
-  if (!check_inputs(problem, options, report)) return report;
-  if (problem.dimension == 2) return solve_fixed<2>(problem, options, solution, std::move(report));
-  return solve_fixed<3>(problem, options, solution, std::move(report));
+Vector PgSolver::iterate(const LocalProblem& problem, const SolverOptions& options, SolveMonitor& monitor,
+                         SolverReport& report) {
+  if (problem.dimension == 2) return solve_fixed<2>(problem, options, monitor, report);
+  return solve_fixed<3>(problem, options, monitor, report);
 }
 
 }  // namespace
 
-std::unique_ptr<Solver> make_pg_solver() { return std::make_unique<PgSolver>(); }
+std::string PgOptions::validate() const {
+  const PgOptions& pg = *this;  // the messages name the options as SolverOptions holds them
+  std::ostringstream msg;
+  if (pg.power_iterations < 1)
+    msg << "pg.power_iterations must be >= 1 (got " << pg.power_iterations << ")";
+  else if (!(pg.lipschitz_decrease > 0.0 && pg.lipschitz_decrease <= 1.0))
+    msg << "pg.lipschitz_decrease must be in (0, 1] (got " << pg.lipschitz_decrease << ")";
+  else if (!(pg.outer_ratio > 0.0) || !std::isfinite(pg.outer_ratio))
+    msg << "pg.outer_ratio must be a finite number > 0 (got " << pg.outer_ratio << ")";
+  return msg.str();
+}
+
+const SolverEntry& pg_entry() {
+  static const SolverEntry entry{
+      .name = "pg",
+      .description = "accelerated projected gradient (APGD, adaptive restart, per-contact scaling) with De Saxce's correction",
+      .make = [] { return std::make_unique<PgSolver>(); },
+      .validate_options = [](const SolverOptions& options) { return options.pg.validate(); },
+  };
+  return entry;
+}
 
 }  // namespace nscd

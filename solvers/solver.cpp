@@ -2,7 +2,9 @@
 
 #include "formulation/delassus.hpp"
 #include "formulation/error.hpp"
-#include "solvers/backends.hpp"
+#include "solvers/monitor.hpp"
+
+#include <cstdio>
 
 #include <chrono>
 #include <sstream>
@@ -21,23 +23,25 @@ const char* to_string(SolverStatus status) {
   return "unknown";
 }
 
-// The registry: every backend, registered once, here.
+// Each backend's entry, defined in its own file (solvers/<backend>.cpp).
+const SolverEntry& nsgs_entry();
+const SolverEntry& fb_newton_entry();
+const SolverEntry& lemke_entry();
+const SolverEntry& nlopt_entry();
+const SolverEntry& pg_entry();
+const SolverEntry& ipm_entry();
+
+// The registry: one line per backend, in the order that --help and `nscd solvers` print.
 const std::vector<SolverEntry>& solver_registry() {
   static const std::vector<SolverEntry> entries = {
-      {"nsgs", "nonlinear Gauss-Seidel over contacts with exact local solves (2D closed form, 3D slip-angle Newton)",
-       true, true, 1 << 30, make_nsgs_solver, true, true},
-      {"fb-newton", "semismooth Newton on the Fischer-Burmeister function (2D: LCP form, 3D: second-order cone), proximal regularisation, Armijo line search, nsgs warm-up",
-       true, true, 1 << 30, make_fb_newton_solver},
-      {"lemke", "Lemke's complementary pivoting on the 2D LCP, lexicographic anti-cycling, dense tableau (reference, small problems)",
-       true, false, 400, make_lemke_solver},
+      nsgs_entry(),
+      fb_newton_entry(),
+      lemke_entry(),
 #if NSCD_WITH_NLOPT  // the nlopt backend is optional (CMake option NSCD_WITH_NLOPT)
-      {"nlopt", "Tresca fixed point on the friction bound, each box-constrained QP by NLopt's L-BFGS (2D reference)",
-       true, false, 1 << 30, make_nlopt_solver},
+      nlopt_entry(),
 #endif
-      {"pg", "accelerated projected gradient (APGD, adaptive restart, per-contact scaling) with De Saxce's correction",
-       true, true, 1 << 30, make_pg_solver},
-      {"ipm", "primal-dual interior point (Mehrotra) on the 2D polyhedral cones, De Saxce's term linearised (semismooth), Newton systems in body form when M is known",
-       true, false, 1 << 30, make_ipm_solver, true, true},
+      pg_entry(),
+      ipm_entry(),
   };
   return entries;
 }
@@ -125,6 +129,22 @@ void finish_local_solve(const LocalProblem& problem, const SolverOptions& option
     report.status = SolverStatus::max_iterations;
     report.message = "stopped with an error above the tolerance";
   }
+}
+
+// The wrapper around every backend's iteration (solver.hpp): checks, monitor, honest ending.
+SolverReport Solver::solve(const LocalProblem& problem, const SolverOptions& options, Solution& solution) {
+  SolverReport report;
+  report.solver = name();
+  if (!check_inputs(problem, options, report)) return report;
+  SolveMonitor monitor(options, report);
+  const Vector best_r = iterate(problem, options, monitor, report);
+  if (report.status == SolverStatus::invalid_input) return report;
+  finish_local_solve(problem, options, best_r, solution, report);
+  if (options.verbosity >= 1)
+    std::fprintf(stderr, "[%s] %s: %d iterations, err %.3e\n", report.solver.c_str(), to_string(report.status),
+                 report.iterations, report.error);
+  monitor.finish();
+  return report;
 }
 
 // Global problems through the Delassus operator: W = H^T M^-1 H, q = H^T M^-1 f + w,

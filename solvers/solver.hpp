@@ -1,6 +1,7 @@
 #pragma once
-// The seam between backends: one abstract Solver with one virtual solve on the local
-// problem, and one registry that the CLI, the bench and the tests read.
+// The seam between backends: one Solver whose non-virtual solve wraps the backend's
+// iteration (one protected virtual, iterate), and one registry that the CLI, the bench
+// and the tests read.
 //
 // Global problems go through solve_global(): Delassus assembly (formulation/),
 // the backend's local solve, then v = M^-1 (H r + f) and u = H^T v + w. A backend
@@ -18,6 +19,11 @@
 #pragma GCC visibility push(default)  // the public API (built with -fvisibility=hidden)
 namespace nscd {
 
+class SolveMonitor;  // solvers/monitor.hpp
+
+// A backend: a Solver with its iteration (iterate), described by one SolverEntry that
+// its own file defines, and one line in the registry (solver_registry(), solvers/solver.cpp).
+// docs/solvers.md, "Adding a backend".
 class Solver {
  public:
   virtual ~Solver() = default;
@@ -25,23 +31,55 @@ class Solver {
 
   // Solves the local problem. On return `solution` holds the best iterate
   // (r and u = W r + q). Never throws on solver failure: see report.status.
-  virtual SolverReport solve(const LocalProblem& problem, const SolverOptions& options,
-                             Solution& solution) = 0;
+  // The same for every backend (not virtual): the input checks (check_inputs), then the
+  // backend's iterate() under one SolveMonitor (history, verbosity, time limit), then the
+  // honest ending (finish_local_solve: u and err recomputed on the returned iterate,
+  // converged only when that err <= tolerance).
+  SolverReport solve(const LocalProblem& problem, const SolverOptions& options, Solution& solution);
 
-  // Solves a global problem; the returned solution has r, u and v.
+  // Solves a global problem; the returned solution has r, u and v. By default through
+  // the Delassus operator and solve(); a backend that works on the global form directly
+  // (ipm) overrides it.
   virtual SolverReport solve_global(const GlobalProblem& problem, const SolverOptions& options,
                                     Solution& solution);
+
+ protected:
+  // The backend's iteration, on a problem and options that passed check_inputs. Starts
+  // from options.warm_start when its length is the problem's (else from r = 0); records
+  // err through `monitor` (which stops it: converged, diverged, time limit); sets
+  // report.iterations, and the status when it stops otherwise (monitor.hit_max_iterations(),
+  // linear_solve_failed, ...). Returns the best iterate r (d nc), on which solve()
+  // recomputes u and err. A backend that refuses the problem sets report.status to
+  // invalid_input (with its message): solve() then returns the report as it is.
+  virtual Vector iterate(const LocalProblem& problem, const SolverOptions& options, SolveMonitor& monitor,
+                         SolverReport& report) = 0;
 };
 
+// One backend, as its file defines it (designated initialisers), e.g.
+//   const SolverEntry& nsgs_entry() {
+//     static const SolverEntry entry{.name = "nsgs", .description = "...",
+//                                    .make = [] { return std::make_unique<NsgsSolver>(); }};
+//     return entry;
+//   }
 struct SolverEntry {
   std::string name;         // the registry key, as typed on the command line
   std::string description;  // one line for --help
+  std::function<std::unique_ptr<Solver>()> make;
+  bool supports_1d = false;    // normal-only frictionless problems (d = 1, from the time stepper)
   bool supports_2d = true;
   bool supports_3d = true;
   int max_contacts = 1 << 30;  // larger problems are refused with invalid_input (a reference method's limit)
-  std::function<std::unique_ptr<Solver>()> make;
-  bool supports_1d = false;    // normal-only frictionless problems (d = 1, from the time stepper)
   bool uses_factors = false;   // reads LocalProblem::factors when present (callers that have them pass them)
+  // With uses_factors: whether these options make the backend read the factors (null:
+  // always). Callers ask reads_factors_with() rather than the backend's own options.
+  bool (*reads_factors)(const SolverOptions& options) = nullptr;
+  // The check of the backend's own options (its SolverOptions sub-struct): empty, or one
+  // line naming the option. SolverOptions::validate() runs every registered one.
+  std::string (*validate_options)(const SolverOptions& options) = nullptr;
+
+  bool reads_factors_with(const SolverOptions& options) const {
+    return uses_factors && (reads_factors == nullptr || reads_factors(options));
+  }
 };
 
 // All registered backends, in a fixed order.
