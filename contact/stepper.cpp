@@ -552,7 +552,7 @@ void Simulation::project_overlaps(int d, StepReport& report) {
   projection_problem_.dimension = 1;
   projection_problem_.mu = Vector::Zero(nc);
   zero_force_.setZero(unknowns_);
-  const bool factored = entry->uses_factors && solve_options_.nsgs.use_factors;
+  const bool factored = entry->reads_factors_with(solve_options_);
   bool assembled = factored ? assembler_.assemble_free_velocity(H_normal_, zero_force_, projection_w_, projection_problem_.q)
                             : assembler_.assemble(H_normal_, zero_force_, projection_w_, projection_problem_.W,
                                                   projection_problem_.q);
