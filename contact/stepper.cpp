@@ -566,7 +566,7 @@ void Simulation::project_overlaps(int d, StepReport& report) {
     report.projection_status = SolverStatus::linear_solve_failed;
     return;
   }
-  projection_options_ = options_.solver_options;
+  projection_options_ = solve_options_;       // the step's solver options (its threads among them)
   projection_options_.warm_start.resize(0);  // lambda from 0: the overlaps left are small
   const SolverReport solved = solver.solve(projection_problem_, projection_options_, projection_solution_);
   report.projection_status = solved.status;
