@@ -1,0 +1,49 @@
+"""The Python scripts under scripts/ that are built on the module: known answers, bad input."""
+import os
+import subprocess
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+DIAGNOSE = os.path.join(ROOT, "scripts", "diagnose-problem")
+GLOBAL_2D = os.path.join(ROOT, "data", "corpus", "tune", "gfc2d_granularflowonwall_00069_00350_mu0.5_noise1e-3_s1.hdf5")
+LOCAL_3D = os.path.join(ROOT, "data", "fclib", "Capsules-i125-1213.hdf5")
+
+
+def run(*args):
+    return subprocess.run([sys.executable, DIAGNOSE, *args], capture_output=True, text=True, timeout=300)
+
+
+def table_rows(text):
+    """The rows of the trajectory table: (iterations, error, polish error)."""
+    rows = []
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 7 and cells[0].isdigit():
+            rows.append((int(cells[0]), float(cells[1]), float(cells[6])))
+    return rows
+
+
+def test_diagnose_problem_on_a_solved_problem_polishes_to_round_off():
+    # nsgs solves this 69-contact global problem in a few dozen sweeps; from its
+    # converged iterate the contact states are right, so the status-constrained solve
+    # is the solution itself (round-off), and from the first sweep it is not.
+    done = run(GLOBAL_2D, "--checkpoints", "1,2000")
+    assert done.returncode == 0, done.stderr
+    rows = table_rows(done.stdout)
+    assert [r[0] for r in rows] == [1, 2000]
+    assert rows[-1][1] < 1e-10
+    assert rows[-1][2] < 1e-10
+    assert rows[0][1] > 1e-6
+    assert "self-stress modes" in done.stdout
+
+
+def test_diagnose_problem_refuses_bad_input_in_one_line():
+    for args, words in [((LOCAL_3D,), "a 2D global problem is needed"),
+                        ((os.path.join(ROOT, "no-such.hdf5"),), "no such file"),
+                        ((GLOBAL_2D, "--checkpoints", "10,5"), "increasing integers"),
+                        ((GLOBAL_2D, "--transform", "merge-pairs:2"), "C in [0, 1)")]:
+        done = run(*args)
+        assert done.returncode != 0
+        assert done.stdout == ""
+        lines = done.stderr.strip().splitlines()
+        assert len(lines) == 1 and words in lines[0], done.stderr
