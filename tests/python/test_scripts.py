@@ -47,3 +47,38 @@ def test_diagnose_problem_refuses_bad_input_in_one_line():
         assert done.stdout == ""
         lines = done.stderr.strip().splitlines()
         assert len(lines) == 1 and words in lines[0], done.stderr
+
+
+STUDY = os.path.join(ROOT, "scripts", "quasi-static-study")
+
+
+def run_study(*args):
+    cli = os.environ.get("NSCD_CLI") or os.path.join(ROOT, "build", "nscd")
+    return subprocess.run([sys.executable, STUDY, "--nscd", cli, *args], capture_output=True, text=True, timeout=600)
+
+
+def test_quasi_static_study_runs_each_variant_once_and_tabulates_them(tmp_path):
+    out = str(tmp_path / "study")
+    args = ("--variants", "preset,projection-0.05", "--particles", "40", "--eps-q", "0.02", "--etas", "0.2",
+            "--out", out)
+    first = run_study(*args)
+    assert first.returncode == 0, first.stderr
+    rows = [line for line in first.stdout.splitlines() if line.startswith("| preset") or line.startswith("| projection")]
+    assert len(rows) == 2
+    assert "overlap_removal=projection" in rows[1]
+    with open(os.path.join(out, "projection-0.05", "eta0.2_s1", "parameters.toml")) as f:
+        lines = [line.replace('"', "") for line in f.read().splitlines()]
+    assert "overlap_removal = projection" in lines
+    assert os.path.exists(os.path.join(out, "study.md")) and os.path.exists(os.path.join(out, "study.csv"))
+    again = run_study(*args)  # every run exists: nothing is run again, the same table
+    assert again.returncode == 0
+    assert "done before" in again.stderr and again.stdout == first.stdout
+
+
+def test_quasi_static_study_refuses_an_unknown_variant_in_one_line(tmp_path):
+    out = str(tmp_path / "study")
+    done = run_study("--variants", "preset,nope", "--out", out)
+    assert done.returncode != 0
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "unknown variant 'nope'" in lines[0]
+    assert not os.path.exists(out)
