@@ -550,8 +550,8 @@ void Simulation::project_overlaps(int d, StepReport& report) {
   if (!own_solver && !projection_solver_) projection_solver_ = entry->make();
   Solver& solver = own_solver ? *solver_ : *projection_solver_;
   projection_problem_.dimension = 1;
-  projection_problem_.mu = Vector::Zero(nc);
-  zero_force_.setZero(unknowns_);
+  if (projection_problem_.mu.size() != nc) projection_problem_.mu = Vector::Zero(nc);  // mu = 0, kept between steps
+  if (zero_force_.size() != unknowns_) zero_force_ = Vector::Zero(unknowns_);
   const bool factored = entry->reads_factors_with(solve_options_);
   bool assembled = factored ? assembler_.assemble_free_velocity(H_normal_, zero_force_, projection_w_, projection_problem_.q)
                             : assembler_.assemble(H_normal_, zero_force_, projection_w_, projection_problem_.W,
