@@ -141,3 +141,50 @@ def test_certify_existence_refuses_bad_input_in_one_line():
     assert done.returncode != 0 and done.stdout == ""
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and "no such file" in lines[0]
+
+
+PICTURE = os.path.join(ROOT, "scripts", "paraview-picture")
+
+
+def test_paraview_picture_refuses_bad_input_in_one_line(tmp_path):
+    # The arguments are checked before ParaView is imported: this runs without it.
+    for args, words in ((["no-such.xdmf", str(tmp_path / "x.png")], "no such file"),
+                        ([PICTURE, str(tmp_path / "x.jpg")], "must be a .png"),
+                        ([PICTURE, str(tmp_path / "x.png"), "--zoom", "-1"], "--zoom: bad value")):
+        done = subprocess.run([sys.executable, PICTURE, *args], capture_output=True, text=True, timeout=60)
+        assert done.returncode == 2 and done.stdout == ""
+        lines = done.stderr.strip().splitlines()
+        assert len(lines) == 1 and words in lines[0], done.stderr
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_paraview_picture_draws_a_packing(tmp_path):
+    """Needs ParaView's pvbatch and Xvfb (not in scripts/setup): skipped without them."""
+    import shutil
+    import time
+    import pytest
+    pvbatch, xvfb = shutil.which("pvbatch"), shutil.which("Xvfb")
+    nscd = os.path.join(ROOT, "build", "nscd")
+    if not (pvbatch and xvfb and os.path.exists(nscd)):
+        pytest.skip("pvbatch, Xvfb or build/nscd missing")
+    run_dir = tmp_path / "run"
+    made = subprocess.run([nscd, "biaxial", "--preset", "quick", "--eta", "0.5", "--quiet", "--no-plots",
+                           "--set", "particles=100,eps_q_max=0.01", "--out", str(run_dir)],
+                          capture_output=True, text=True, timeout=300)
+    assert made.returncode == 0, made.stderr
+    display = ":%d" % (50 + os.getpid() % 1000)
+    server = subprocess.Popen([xvfb, display, "-noreset", "-screen", "0", "1024x1024x24", "-nolisten", "tcp"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(2)
+        out = tmp_path / "packing.png"
+        done = subprocess.run([pvbatch, PICTURE, str(run_dir / "snapshots" / "eps_q_0.0100.xdmf"), str(out),
+                               "--size", "300"], capture_output=True, text=True, timeout=300,
+                              env=dict(os.environ, DISPLAY=display))
+        assert done.returncode == 0, done.stderr[-2000:]
+        assert "wrote" in done.stdout and out.stat().st_size > 1000
+        with open(out, "rb") as f:
+            assert f.read(8) == b"\x89PNG\r\n\x1a\n"
+    finally:
+        server.terminate()
+        server.wait()
