@@ -31,8 +31,14 @@ namespace fs = std::filesystem;
 
 const std::vector<BiaxialPreset>& biaxial_presets() {
   static const std::vector<BiaxialPreset> presets = [] {
-    BiaxialParameters quick;  // the in-class defaults
+    BiaxialParameters quick;  // the in-class defaults, but for the shear rate
     BiaxialParameters small = quick;
+    // A 4x slower shear than the protocol's bound I = 1e-3 at 400 particles: the residual
+    // state passes the quasi-static check on the walls' interval means in 24 of 24 runs
+    // (3 seeds x 8 eta; 3 of 24 at 1e-3), every step converges (8 unconverged before),
+    // E_kin / (p V) falls 16x (docs/results/quasi-static.md). small and paper keep 1e-3:
+    // at 2000 particles the slower shear did not pass the check and costs 4x the steps.
+    quick.inertia_number = 2.5e-4;
     small.preset = "small";
     small.particles = 2000;
     small.eps_q_max = 0.4;
