@@ -122,6 +122,34 @@ TEST_CASE("biaxial end to end on a tiny packing: physical sanity", "[biaxial]") 
   }
 }
 
+// Issue 13, item 3: at the quick preset's shear rate every step of the shear ends below the
+// tolerance, the first steps after the shear starts (the hardest of a run) included.
+// 400 RCR particles, eta 0.3, to eps_q 0.03; at I = 1e-3 this run has a step that ends at
+// 1.2e-4 near eps_q 0.005.
+TEST_CASE("biaxial: the quick preset's run ends every shear step converged", "[biaxial]") {
+  TempDir tmp;
+  const std::string out = tmp.file("run");
+  const auto r = run_command(nscd_binary() + " biaxial --preset quick --eta 0.3 --seed 1 --set eps_q_max=0.03 "
+                             "--quiet --no-plots --out " + out);
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+  auto s = read_summary(out + "/summary.toml");
+  CHECK(s.count("unconverged_steps.total") == 1);
+  CHECK(s["unconverged_steps.total"] == 0);
+  CHECK(s["unconverged_error.max"] == 0);
+  // The run did shear: eps_q reached its end.
+  std::ifstream series(out + "/series.csv");
+  std::string line, last;
+  while (std::getline(series, line))
+    if (!line.empty()) last = line;
+  std::stringstream ss(last);
+  std::string cell;
+  std::vector<double> cells;
+  while (std::getline(ss, cell, ',')) cells.push_back(std::strtod(cell.c_str(), nullptr));
+  REQUIRE(cells.size() > 5);
+  CHECK(cells[4] >= 0.03 - 1e-3);  // eps_q, the fifth column
+}
+
 TEST_CASE("biaxial: a run killed at random moments resumes to the same final state", "[biaxial][resume]") {
   TempDir tmp;
   const std::string straight = tmp.file("straight");
