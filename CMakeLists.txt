@@ -6,7 +6,8 @@ project(nscd VERSION 0.1.0 LANGUAGES C CXX)
 #
 # Used as a library: `find_package(nscd CONFIG REQUIRED)` on an installed tree, or
 # add_subdirectory / FetchContent, then link nscd::core (problems, Delassus assembly,
-# error, the backends), nscd::fclib (FCLIB HDF5 files) and nscd::engine (the 2D
+# error, the backends that need only Eigen and SuiteSparse), nscd::nlopt (the nlopt
+# backend, which needs NLopt), nscd::fclib (FCLIB HDF5 files) and nscd::engine (the 2D
 # time-stepping engine). As a subproject the tests, the CLI, the Python module and
 # the fuzz targets are off unless asked for, and the build type is left alone.
 
@@ -24,7 +25,7 @@ option(NSCD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer
 option(NSCD_BUILD_TESTS "Build the Catch2 test suite (needs the CLI)" ${PROJECT_IS_TOP_LEVEL})
 option(NSCD_BUILD_CLI "Build the nscd command-line tool, its experiments and benchmarks" ${PROJECT_IS_TOP_LEVEL})
 option(NSCD_BUILD_PYTHON "Build the Python module nscd (pybind11)" ${PROJECT_IS_TOP_LEVEL})
-option(NSCD_WITH_NLOPT "Build the nlopt backend (needs NLopt)" ON)
+option(NSCD_WITH_NLOPT "Build the nlopt backend, the library nscd::nlopt (needs NLopt)" ON)
 option(NSCD_INSTALL "Generate the install rules and the CMake package" ${PROJECT_IS_TOP_LEVEL})
 # libFuzzer target on the FCLIB reader (tests/fuzz; scripts/fuzz builds and runs it).
 option(NSCD_FUZZ "Build the libFuzzer target fuzz_fclib_reader (clang only)" OFF)

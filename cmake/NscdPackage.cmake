@@ -1,5 +1,5 @@
 # The installable CMake package: exported targets nscd::core, nscd::fclib,
-# nscd::engine (and nscd::nlopt when built with it), public headers under
+# nscd::engine and nscd::nlopt (when built with it), public headers under
 # include/nscd/, nscd/version.hpp, nscdConfig.cmake and its version file.
 #
 # Public headers: the layers' own headers keep their in-project spelling
@@ -15,6 +15,7 @@ include(CMakePackageConfigHelpers)
 set(NSCD_GENERATED_INCLUDE_DIR ${PROJECT_BINARY_DIR}/include)
 set(NSCD_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/nscd CACHE STRING
     "Where nscdConfig.cmake is installed (relative to the prefix)")
+set(NSCD_INSTALL_DATADIR ${CMAKE_INSTALL_DATADIR}/nscd)  # nlopt_anchor.cpp (solvers/CMakeLists.txt)
 
 # Eigen's alignment, fixed for the library and every consumer (docs/library.md). Eigen
 # derives it from the instruction set (16 bytes with SSE2, 32 with AVX, 64 with
@@ -63,33 +64,36 @@ function(nscd_public_headers layer)
 endfunction()
 
 function(nscd_package)
-  # nscd::core: problems, Delassus assembly, error and every backend (Eigen, SuiteSparse,
-  # and NLopt for the nlopt backend when built with it).
+  # nscd::core: problems, Delassus assembly, error and every backend that needs only
+  # Eigen and SuiteSparse. nscd::nlopt (solvers/CMakeLists.txt) is the nlopt backend's
+  # own library, exported on its own (nscdNloptTargets.cmake): nscdConfig.cmake defines
+  # it only where its dependency, NLopt, is there.
   add_library(nscd_core INTERFACE)
   target_link_libraries(nscd_core INTERFACE nscd_formulation nscd_solvers)
   set_target_properties(nscd_core PROPERTIES EXPORT_NAME core)
   add_library(nscd::core ALIAS nscd_core)
-  set(targets nscd_core)
-  if(NSCD_WITH_NLOPT)
-    # nscd::nlopt: the nlopt backend's component (it is part of nscd::core's registry).
-    add_library(nscd_nlopt_component INTERFACE)
-    target_link_libraries(nscd_nlopt_component INTERFACE nscd_core)
-    set_target_properties(nscd_nlopt_component PROPERTIES EXPORT_NAME nlopt)
-    add_library(nscd::nlopt ALIAS nscd_nlopt_component)
-    list(APPEND targets nscd_nlopt_component)
-  endif()
   if(NOT NSCD_INSTALL)
     return()
   endif()
   get_property(libraries GLOBAL PROPERTY NSCD_PACKAGE_TARGETS)
+  list(REMOVE_ITEM libraries nscd_nlopt)
   set_target_properties(nscd_suitesparse PROPERTIES EXPORT_NAME suitesparse)
   set_target_properties(nscd_hdf5 PROPERTIES EXPORT_NAME hdf5)
-  install(TARGETS ${libraries} ${targets} nscd_suitesparse nscd_hdf5 EXPORT nscdTargets
+  install(TARGETS ${libraries} nscd_core nscd_suitesparse nscd_hdf5 EXPORT nscdTargets
           ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
           LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
           RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   install(EXPORT nscdTargets NAMESPACE nscd:: DESTINATION ${NSCD_INSTALL_CMAKEDIR})
   export(EXPORT nscdTargets NAMESPACE nscd:: FILE ${PROJECT_BINARY_DIR}/nscdTargets.cmake)
+  if(TARGET nscd_nlopt)
+    install(TARGETS nscd_nlopt EXPORT nscdNloptTargets
+            ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+            LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+            RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+    install(EXPORT nscdNloptTargets NAMESPACE nscd:: DESTINATION ${NSCD_INSTALL_CMAKEDIR})
+    install(FILES ${PROJECT_SOURCE_DIR}/solvers/nlopt_anchor.cpp DESTINATION ${NSCD_INSTALL_DATADIR})
+    export(EXPORT nscdNloptTargets NAMESPACE nscd:: FILE ${PROJECT_BINARY_DIR}/nscdNloptTargets.cmake)
+  endif()
 
   # Headers: the umbrella headers and version.hpp, then the layers' public headers
   # with their includes rewritten (see the top of this file).

@@ -8,11 +8,15 @@
 cmake_minimum_required(VERSION 3.25)
 project(nscd_examples LANGUAGES CXX)
 
-find_package(nscd 0.1 CONFIG REQUIRED COMPONENTS core fclib engine)
+find_package(nscd 0.1 CONFIG REQUIRED COMPONENTS core fclib engine OPTIONAL_COMPONENTS nlopt)
 
-# Solve an FCLIB file with every backend that takes it.
+# Solve an FCLIB file with every backend that takes it: those of nscd::core, and the
+# nlopt backend (2D problems) where the package has it.
 add_executable(solve_fclib solve_fclib.cpp)
 target_link_libraries(solve_fclib PRIVATE nscd::core nscd::fclib)
+if(TARGET nscd::nlopt)
+  target_link_libraries(solve_fclib PRIVATE nscd::nlopt)
+endif()
 
 # Build a problem from Eigen matrices (a box on the floor), solve it, then re-solve
 # it with a new q from one reusable solver object.

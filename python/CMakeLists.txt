@@ -9,6 +9,9 @@ set(package_dir ${PROJECT_BINARY_DIR}/python/nscd)
 pybind11_add_module(nscd_python module.cpp)
 set_target_properties(nscd_python PROPERTIES OUTPUT_NAME _nscd LIBRARY_OUTPUT_DIRECTORY ${package_dir})
 target_link_libraries(nscd_python PRIVATE nscd_core nscd_fclib nscd_contact nscd_warnings)
+if(TARGET nscd_nlopt)
+  target_link_libraries(nscd_python PRIVATE nscd_nlopt)  # nscd.solvers() lists nlopt
+endif()
 
 file(GLOB python_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/nscd/*.py)
 set(copied)

@@ -1,6 +1,7 @@
 #pragma once
 // The options of the nlopt backend (solvers/nlopt_tresca.cpp): SolverOptions::nlopt, of type
-// SolverOptions::Nlopt. Defined and checked with the backend; ignored by the others.
+// SolverOptions::Nlopt, ignored by the other backends. They are part of nscd::core
+// (checked in solvers/nlopt_options.cpp, without NLopt); the backend is nscd::nlopt.
 
 #include <string>
 

@@ -37,7 +37,6 @@
 #include <limits>
 #include <string>
 #include <vector>
-#include <sstream>
 
 namespace nscd {
 
@@ -191,24 +190,12 @@ Vector NloptTrescaSolver::iterate(const LocalProblem& problem, const SolverOptio
 
 }  // namespace
 
-std::string NloptOptions::validate() const {
-  const NloptOptions& nlopt = *this;  // the messages name the options as SolverOptions holds them
-  std::ostringstream msg;
-  if (!(nlopt.xtol_rel >= 0.0) || !(nlopt.ftol_rel >= 0.0))
-    msg << "nlopt.xtol_rel and nlopt.ftol_rel must be >= 0 (got " << nlopt.xtol_rel << ", "
-        << nlopt.ftol_rel << ")";
-  else if (nlopt.max_evaluations < 1)
-    msg << "nlopt.max_evaluations must be >= 1 (got " << nlopt.max_evaluations << ")";
-  else if (nlopt.vector_storage < 1)
-    msg << "nlopt.vector_storage must be >= 1 (got " << nlopt.vector_storage << ")";
-  else if (!(nlopt.subproblem_tolerance > 0.0) || !std::isfinite(nlopt.subproblem_tolerance))
-    msg << "nlopt.subproblem_tolerance must be a finite number > 0 (got " << nlopt.subproblem_tolerance << ")";
-  else if (!(nlopt.proximal >= 0.0) || !std::isfinite(nlopt.proximal))
-    msg << "nlopt.proximal must be a finite number >= 0 (got " << nlopt.proximal << ")";
-  return msg.str();
-}
+}  // namespace nscd
 
-const SolverEntry& nlopt_entry() {
+// The registry's weak reference to this backend (solvers/solver.cpp): defined only in the
+// nscd::nlopt library, which is what makes the registry list nlopt.
+extern "C" __attribute__((visibility("default"))) const nscd::SolverEntry* nscd_nlopt_solver_entry() {
+  using namespace nscd;
   static const SolverEntry entry{
       .name = "nlopt",
       .description = "Tresca fixed point on the friction bound, each box-constrained QP by NLopt's L-BFGS (2D reference)",
@@ -216,7 +203,5 @@ const SolverEntry& nlopt_entry() {
       .supports_3d = false,
       .validate_options = [](const SolverOptions& options) { return options.nlopt.validate(); },
   };
-  return entry;
+  return &entry;
 }
-
-}  // namespace nscd

@@ -27,22 +27,28 @@ const char* to_string(SolverStatus status) {
 const SolverEntry& nsgs_entry();
 const SolverEntry& fb_newton_entry();
 const SolverEntry& lemke_entry();
-const SolverEntry& nlopt_entry();
 const SolverEntry& pg_entry();
 const SolverEntry& ipm_entry();
 
+}  // namespace nscd
+
+// The nlopt backend is its own library (nscd::nlopt, solvers/nlopt_tresca.cpp), so that
+// nscd::core never needs NLopt: its entry is a weak reference here, null unless a program
+// links that library (whose target adds -Wl,--undefined=nscd_nlopt_solver_entry, which
+// pulls the definition out of a static archive; a shared one defines it when loaded).
+extern "C" __attribute__((weak, visibility("default"))) const nscd::SolverEntry* nscd_nlopt_solver_entry();
+
+namespace nscd {
+
 // The registry: one line per backend, in the order that --help and `nscd solvers` print.
 const std::vector<SolverEntry>& solver_registry() {
-  static const std::vector<SolverEntry> entries = {
-      nsgs_entry(),
-      fb_newton_entry(),
-      lemke_entry(),
-#if NSCD_WITH_NLOPT  // the nlopt backend is optional (CMake option NSCD_WITH_NLOPT)
-      nlopt_entry(),
-#endif
-      pg_entry(),
-      ipm_entry(),
-  };
+  static const std::vector<SolverEntry> entries = [] {
+    std::vector<SolverEntry> v = {nsgs_entry(), fb_newton_entry(), lemke_entry()};
+    if (nscd_nlopt_solver_entry != nullptr) v.push_back(*nscd_nlopt_solver_entry());  // nscd::nlopt linked
+    v.push_back(pg_entry());
+    v.push_back(ipm_entry());
+    return v;
+  }();
   return entries;
 }
 

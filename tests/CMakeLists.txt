@@ -14,6 +14,9 @@ foreach(layer formulation solvers contact experiments)
     # Each layer's tests link that layer only (and what it stands on).
     target_link_libraries(test_${layer} PRIVATE nscd_catch_main nscd_${layer} nscd_problem_zoo nscd_fclib nscd_warnings
                           nscd_hdf5 nscd_suitesparse)
+    if(TARGET nscd_nlopt AND NOT layer STREQUAL "formulation")
+      target_link_libraries(test_${layer} PRIVATE nscd_nlopt)  # the registry with every backend
+    endif()
     target_compile_definitions(test_${layer} PRIVATE NSCD_BINARY_DIR="${PROJECT_BINARY_DIR}"
                                NSCD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     if(layer STREQUAL "experiments")
@@ -27,12 +30,22 @@ endforeach()
 
 # The package: install into a temporary prefix, then build examples/ against it as a
 # separate CMake project (find_package(nscd CONFIG REQUIRED)), once with the default
-# flags and once with -march=native, and run its tests (tests/package.cmake).
+# flags and once with -march=native, and run its tests; the registry from a program
+# that links nscd::core alone (no NLopt) and one that links nscd::nlopt (tests/package/);
+# and the libraries built as shared libraries (BUILD_SHARED_LIBS), installed, with the
+# registry program and the examples built against them (tests/package.cmake).
 if(NSCD_INSTALL AND NOT NSCD_SANITIZE AND NOT NSCD_FUZZ)
-  set(prefix ${PROJECT_BINARY_DIR}/package-test/prefix)
+  set(package_test ${PROJECT_BINARY_DIR}/package-test)
+  set(prefix ${package_test}/prefix)
+  set(script ${CMAKE_CURRENT_SOURCE_DIR}/package.cmake)
+  if(NSCD_WITH_NLOPT)
+    set(registry_options "-DNSCD_TEST_NLOPT=ON")
+  else()
+    set(registry_options "-DNSCD_TEST_NLOPT=OFF")
+  endif()
+  set(examples_options "-DNSCD_EXAMPLE_PROBLEM=${NSCD_TEST_PROBLEMS}/Capsules-i125-1213.hdf5")
   add_test(NAME "package: install"
-           COMMAND ${CMAKE_COMMAND} -DACTION=install -DBUILD_DIR=${PROJECT_BINARY_DIR} -DPREFIX=${prefix}
-                   -P ${CMAKE_CURRENT_SOURCE_DIR}/package.cmake)
+           COMMAND ${CMAKE_COMMAND} -DACTION=install -DBUILD_DIR=${PROJECT_BINARY_DIR} -DPREFIX=${prefix} -P ${script})
   set_tests_properties("package: install" PROPERTIES FIXTURES_SETUP nscd_installed)
   foreach(flavour default native)
     set(flags "")
@@ -40,15 +53,38 @@ if(NSCD_INSTALL AND NOT NSCD_SANITIZE AND NOT NSCD_FUZZ)
       set(flags "-march=native")
     endif()
     add_test(NAME "package: examples (${flavour} flags)"
-             COMMAND ${CMAKE_COMMAND} -DACTION=examples -DPREFIX=${prefix} "-DFLAGS=${flags}"
-                     -DSOURCE_DIR=${PROJECT_SOURCE_DIR}/examples
-                     -DBUILD_DIR=${PROJECT_BINARY_DIR}/package-test/examples-${flavour}
-                     -DPROBLEM=${NSCD_TEST_PROBLEMS}/Capsules-i125-1213.hdf5
-                     -DCXX=${CMAKE_CXX_COMPILER}
-                     -P ${CMAKE_CURRENT_SOURCE_DIR}/package.cmake)
+             COMMAND ${CMAKE_COMMAND} -DACTION=consumer -DPREFIX=${prefix} "-DFLAGS=${flags}"
+                     -DSOURCE_DIR=${PROJECT_SOURCE_DIR}/examples -DBUILD_DIR=${package_test}/examples-${flavour}
+                     "-DOPTIONS=${examples_options}" -DCXX=${CMAKE_CXX_COMPILER} -P ${script})
     set_tests_properties("package: examples (${flavour} flags)" PROPERTIES FIXTURES_REQUIRED nscd_installed
                          RESOURCE_LOCK nscd_examples_build)
   endforeach()
+  add_test(NAME "package: registry with nscd::core alone and with nscd::nlopt"
+           COMMAND ${CMAKE_COMMAND} -DACTION=consumer -DPREFIX=${prefix}
+                   -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/package -DBUILD_DIR=${package_test}/registry
+                   "-DOPTIONS=${registry_options}" -DWITHOUT_NLOPT=registry_core -DCXX=${CMAKE_CXX_COMPILER}
+                   -P ${script})
+  set_tests_properties("package: registry with nscd::core alone and with nscd::nlopt" PROPERTIES
+                       FIXTURES_REQUIRED nscd_installed RESOURCE_LOCK nscd_examples_build)
+
+  set(shared_prefix ${package_test}/shared-prefix)
+  add_test(NAME "package: shared libraries (build, install)"
+           COMMAND ${CMAKE_COMMAND} -DACTION=shared -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+                   -DBUILD_DIR=${package_test}/shared-build -DPREFIX=${shared_prefix}
+                   -DWITH_NLOPT=${NSCD_WITH_NLOPT} -DCXX=${CMAKE_CXX_COMPILER} -P ${script})
+  set_tests_properties("package: shared libraries (build, install)" PROPERTIES
+                       FIXTURES_SETUP nscd_shared_installed RESOURCE_LOCK nscd_examples_build)
+  add_test(NAME "package: shared libraries (registry)"
+           COMMAND ${CMAKE_COMMAND} -DACTION=consumer -DPREFIX=${shared_prefix}
+                   -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/package -DBUILD_DIR=${package_test}/shared-registry
+                   "-DOPTIONS=${registry_options}" -DWITHOUT_NLOPT=registry_core -DCXX=${CMAKE_CXX_COMPILER}
+                   -P ${script})
+  add_test(NAME "package: shared libraries (examples)"
+           COMMAND ${CMAKE_COMMAND} -DACTION=consumer -DPREFIX=${shared_prefix}
+                   -DSOURCE_DIR=${PROJECT_SOURCE_DIR}/examples -DBUILD_DIR=${package_test}/shared-examples
+                   "-DOPTIONS=${examples_options}" -DCXX=${CMAKE_CXX_COMPILER} -P ${script})
+  set_tests_properties("package: shared libraries (registry)" "package: shared libraries (examples)" PROPERTIES
+                       FIXTURES_REQUIRED nscd_shared_installed RESOURCE_LOCK nscd_examples_build)
 endif()
 
 # The Python module: pytest (Debian's python3-pytest) on tests/python with the module

@@ -1,8 +1,13 @@
 # Driven by ctest (tests/CMakeLists.txt):
 #   ACTION=install:  cmake --install BUILD_DIR --prefix PREFIX (a fresh prefix)
-#   ACTION=examples: configure examples/ (SOURCE_DIR) into a fresh BUILD_DIR against
-#                    PREFIX with CMAKE_CXX_FLAGS=FLAGS, build it, run its tests
-#                    (solve_fclib on PROBLEM)
+#   ACTION=consumer: configure a project that uses the package (SOURCE_DIR: examples/ or
+#                    tests/package/) into a fresh BUILD_DIR against PREFIX with
+#                    CMAKE_CXX_FLAGS=FLAGS (and the -D arguments in OPTIONS, separated by
+#                    '|'), build it, run its tests; WITHOUT_NLOPT names its executables
+#                    that must not depend on NLopt or on nscd's nlopt library
+#   ACTION=shared:   configure the libraries alone (no CLI, tests or Python module) from
+#                    SOURCE_DIR with BUILD_SHARED_LIBS=ON into BUILD_DIR (kept between
+#                    runs: rebuilt incrementally), build, and install into a fresh PREFIX
 function(run)
   execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc)
   if(NOT rc EQUAL 0)
@@ -11,26 +16,60 @@ function(run)
   endif()
 endfunction()
 
-if(ACTION STREQUAL "install")
-  file(REMOVE_RECURSE ${PREFIX})
-  run(${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${PREFIX})
-  foreach(required include/nscd/nscd.hpp include/nscd/version.hpp include/nscd/solvers/solve.hpp)
+function(require_files)
+  foreach(required IN LISTS ARGN)
     if(NOT EXISTS ${PREFIX}/${required})
       message(FATAL_ERROR "not installed: ${required}")
     endif()
   endforeach()
+endfunction()
+
+if(ACTION STREQUAL "install")
+  file(REMOVE_RECURSE ${PREFIX})
+  run(${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${PREFIX})
+  require_files(include/nscd/nscd.hpp include/nscd/version.hpp include/nscd/solvers/solve.hpp)
   foreach(internal include/nscd/formulation/hdf5_support.hpp include/nscd/solvers/monitor.hpp)
     if(EXISTS ${PREFIX}/${internal})
       message(FATAL_ERROR "an internal header was installed: ${internal}")
     endif()
   endforeach()
-elseif(ACTION STREQUAL "examples")
+elseif(ACTION STREQUAL "shared")
+  file(REMOVE_RECURSE ${PREFIX})
+  run(${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${BUILD_DIR} -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=${CXX}
+      -DBUILD_SHARED_LIBS=ON -DNSCD_BUILD_TESTS=OFF -DNSCD_BUILD_CLI=OFF -DNSCD_BUILD_PYTHON=OFF
+      -DNSCD_INSTALL=ON -DNSCD_WITH_NLOPT=${WITH_NLOPT})
+  run(${CMAKE_COMMAND} --build ${BUILD_DIR} -j2)
+  run(${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${PREFIX})
+  include(GNUInstallDirs)
+  set(libraries formulation solvers fclib engine)
+  if(WITH_NLOPT)
+    list(APPEND libraries nlopt)
+  endif()
+  foreach(library IN LISTS libraries)
+    require_files(${CMAKE_INSTALL_LIBDIR}/libnscd_${library}.so)
+    if(EXISTS ${PREFIX}/${CMAKE_INSTALL_LIBDIR}/libnscd_${library}.a)
+      message(FATAL_ERROR "BUILD_SHARED_LIBS installed a static libnscd_${library}.a")
+    endif()
+  endforeach()
+elseif(ACTION STREQUAL "consumer")
   file(REMOVE_RECURSE ${BUILD_DIR})
+  string(REPLACE "|" ";" options "${OPTIONS}")
   run(${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${BUILD_DIR} -DCMAKE_PREFIX_PATH=${PREFIX}
-      -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=${CXX} "-DCMAKE_CXX_FLAGS=${FLAGS}"
-      -DNSCD_EXAMPLE_PROBLEM=${PROBLEM})
+      -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=${CXX} "-DCMAKE_CXX_FLAGS=${FLAGS}" ${options})
   run(${CMAKE_COMMAND} --build ${BUILD_DIR} -j2)
   run(${CMAKE_CTEST_COMMAND} --test-dir ${BUILD_DIR} --output-on-failure)
+  if(WITHOUT_NLOPT)
+    find_program(OBJDUMP objdump REQUIRED)
+    foreach(program IN LISTS WITHOUT_NLOPT)
+      execute_process(COMMAND ${OBJDUMP} -p ${BUILD_DIR}/${program} OUTPUT_VARIABLE headers RESULT_VARIABLE rc)
+      if(NOT rc EQUAL 0)
+        message(FATAL_ERROR "objdump -p ${BUILD_DIR}/${program} failed")
+      endif()
+      if(headers MATCHES "NEEDED +(lib(nscd_)?nlopt[^\n]*)")
+        message(FATAL_ERROR "${program} links only nscd::core but needs ${CMAKE_MATCH_1}")
+      endif()
+    endforeach()
+  endif()
 else()
-  message(FATAL_ERROR "ACTION must be install or examples")
+  message(FATAL_ERROR "ACTION must be install, shared or consumer")
 endif()
