@@ -28,8 +28,9 @@ namespace nscd {
 
 namespace {
 
-// The tolerances of a bench run without --tol.
+// The tolerances of a bench run without --tol, and its runs per case without --repeat.
 constexpr const char* kBenchTolerances = "1e-4,1e-6,1e-8";
+constexpr int kBenchRepeat = 1;
 
 // The help quotes the values the command uses: bench_solver_options().
 const std::vector<cli::OptionSpec>& bench_options() {
@@ -46,8 +47,8 @@ const std::vector<cli::OptionSpec>& bench_options() {
          "evaluate the error every k iterations, and (nsgs) where its estimate predicts the tolerance (default " +
              std::to_string(d.check_every) + ")",
          "K"},
-        {"repeat", true, "runs per case; the best wall time is kept (default 1)", "N"},
-        cli::threads_flag_spec(),
+        {"repeat", true, "runs per case; the best wall time is kept (default " + std::to_string(kBenchRepeat) + ")", "N"},
+        cli::threads_flag_spec(d.threads),
         {"out", true, "output folder (created; results.csv, history/, summary.md, plots)", "DIR"},
         {"no-plots", false, "skip the matplotlib plots"},
         {"help", false, "show this help"},
@@ -225,8 +226,8 @@ int bench_command(int argc, char** argv) {
   defaults.time_limit = args.positive("time-limit", defaults.time_limit);
   defaults.max_iterations = args.integer("max-iter", defaults.max_iterations, 1);
   defaults.check_every = args.integer("check-every", defaults.check_every, 1);
-  defaults.threads = cli::threads_flag(args);
-  const int repeat = args.integer("repeat", 1, 1);
+  defaults.threads = cli::threads_flag(args, defaults.threads);
+  const int repeat = args.integer("repeat", kBenchRepeat, 1);
   const fs::path out = args.text("out", "");
   cli::check_output_folder(out.string(), "out");
 

@@ -26,12 +26,15 @@ const char* triangular_mass_name(TriangularMassReading reading) {
   return reading == TriangularMassReading::as_given ? "as-given" : "symmetric";
 }
 
+// The backend without --solver.
+constexpr const char* kDefaultSolver = "nsgs";
+
 // The help quotes the values the command uses: standalone_solver_options().
 const std::vector<cli::OptionSpec>& solve_options() {
   static const std::vector<cli::OptionSpec> specs = [] {
     const SolverOptions d = standalone_solver_options();
     std::vector<cli::OptionSpec> v = {
-      {"solver", true, "backend name (default nsgs); `nscd solvers` lists them", "NAME"},
+      {"solver", true, std::string("backend name (default ") + kDefaultSolver + "); `nscd solvers` lists them", "NAME"},
       {"tol", true, "tolerance on err of formulation.md section 4 (default " + number(d.tolerance) + ")", "T"},
       {"max-iter", true, "maximum iterations (default " + std::to_string(d.max_iterations) + ")", "N"},
       {"time-limit", true,
@@ -56,7 +59,7 @@ const std::vector<cli::OptionSpec>& solve_options() {
       {"help", false, "show this help"},
     };
     std::vector<cli::OptionSpec> nsgs = cli::nsgs_flag_specs(d.nsgs);
-    nsgs.push_back(cli::threads_flag_spec());
+    nsgs.push_back(cli::threads_flag_spec(d.threads));
     v.insert(v.end() - 2, nsgs.begin(), nsgs.end());
     return v;
   }();
@@ -93,7 +96,7 @@ int solve_command(int argc, char** argv) {
                           std::to_string(args.positional().size()) + ")");
   const std::string path = args.positional()[0];
 
-  const std::string solver_name = args.text("solver", "nsgs");
+  const std::string solver_name = args.text("solver", kDefaultSolver);
   const SolverEntry* entry = find_solver(solver_name);
   if (!entry) throw cli::UsageError("option --solver: unknown backend '" + solver_name + "' (known: " + solver_names() + ")");
 
@@ -103,7 +106,7 @@ int solve_command(int argc, char** argv) {
   options.time_limit = args.positive("time-limit", options.time_limit);
   options.check_every = args.integer("check-every", options.check_every, 1);
   cli::apply_nsgs_flags(args, options.nsgs);
-  options.threads = cli::threads_flag(args);
+  options.threads = cli::threads_flag(args, options.threads);
   if (args.has("triangular-mass")) {
     const std::string reading = args.text("triangular-mass", "");
     if (reading == "symmetric")

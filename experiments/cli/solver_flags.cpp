@@ -70,17 +70,21 @@ void apply_nsgs_flags(const Arguments& args, SolverOptions::Nsgs& nsgs) {
       throw UsageError("option --step-rule: '" + rule + "' is not one of exact, spectral, trace, normal");
   }
   if (args.has("pair-correlation")) nsgs.pair_correlation = args.real("pair-correlation", nsgs.pair_correlation);
-  if (args.has("projection-steps")) nsgs.projection_steps = args.integer("projection-steps", 1, 1);
+  if (args.has("projection-steps"))
+    nsgs.projection_steps = args.integer("projection-steps", nsgs.projection_steps, 1);
 }
 
 }  // namespace nscd::cli
 
 namespace nscd::cli {
 
-OptionSpec threads_flag_spec() {
-  return {"threads", true, "threads of the solve (and of the engine's steps): 0 = OMP_NUM_THREADS if set, else 1 (default 0)", "N"};
+OptionSpec threads_flag_spec(int defaults) {
+  return {"threads", true,
+          "threads of the solve (and of the engine's steps): 0 = OMP_NUM_THREADS if set, else 1 (default " +
+              std::to_string(defaults) + ")",
+          "N"};
 }
 
-int threads_flag(const Arguments& args) { return args.integer("threads", 0, 0); }
+int threads_flag(const Arguments& args, int defaults) { return args.integer("threads", defaults, 0); }
 
 }  // namespace nscd::cli

@@ -18,9 +18,10 @@ std::vector<OptionSpec> nsgs_flag_specs(const SolverOptions::Nsgs& defaults);
 // when a value is not valid.
 void apply_nsgs_flags(const Arguments& args, SolverOptions::Nsgs& nsgs);
 
-// --threads N (0 = OMP_NUM_THREADS if set, else 1), for the commands that
-// solve or step; threads_flag() reads it (default 0), throwing UsageError when N < 0.
-OptionSpec threads_flag_spec();
-int threads_flag(const Arguments& args);
+// --threads N (0 = OMP_NUM_THREADS if set, else 1), for the commands that solve or
+// step; the help quotes `defaults` (the command's SolverOptions::threads), and
+// threads_flag() reads it (that default when not given), throwing UsageError when N < 0.
+OptionSpec threads_flag_spec(int defaults);
+int threads_flag(const Arguments& args, int defaults);
 
 }  // namespace nscd::cli

@@ -58,13 +58,22 @@ namespace {
 
 constexpr const char* kExitWithParent = "NSCD_EXIT_WITH_PARENT";
 
+// The defaults of the options, read by the help and by the parsing.
+constexpr const char* kDefaultEtas = "0:0.7:0.1";  // the paper's eta range
+constexpr int kDefaultSeeds = 1;                   // seeds per eta
+constexpr int kDefaultJobsPerRank = 1;             // under MPI (alone: one per core)
+
 const std::vector<cli::OptionSpec>& sweep_options() {
   static const std::vector<cli::OptionSpec> specs = {
       {"preset", true, "one of " + biaxial_preset_names() + " (nscd biaxial --help lists their values; default " +
                            biaxial_presets().front().name + ")", "P"},
-      {"eta", true, "values of eta: a list 0,0.2,0.4 or a range FIRST:LAST:STEP (default 0:0.7:0.1)", "SPEC"},
-      {"seeds", true, "seeds per eta: 1..N (default 1)", "N"},
-      {"jobs", true, "runs at a time (default: the number of cores; under MPI: per rank, default 1)", "N"},
+      {"eta", true, std::string("values of eta: a list 0,0.2,0.4 or a range FIRST:LAST:STEP (default ") + kDefaultEtas + ")",
+       "SPEC"},
+      {"seeds", true, "seeds per eta: 1..N (default " + std::to_string(kDefaultSeeds) + ")", "N"},
+      {"jobs", true,
+       "runs at a time (default: the number of cores; under MPI: per rank, default " +
+           std::to_string(kDefaultJobsPerRank) + ")",
+       "N"},
       {"solver", true, "contact solver backend (default the preset's, " + biaxial_presets().front().parameters.solver + ")", "NAME"},
       {"tol", true, "solver tolerance per step", "T"},
       {"set", true, "parameter overrides passed to every run: key=value[,key=value...]", "K=V,..."},
@@ -469,7 +478,7 @@ int sweep_command(int argc, char** argv) {
     cli::Arguments args(argc, argv, 2, sweep_options());
     if (args.has("help")) {
       if (launcher_rank() != 0) return 0;
-      std::cout << "usage: nscd sweep --preset P --eta 0:0.7:0.1 [--seeds N] [--jobs N] --out DIR\n"
+      std::cout << "usage: nscd sweep --preset P --eta " << kDefaultEtas << " [--seeds N] [--jobs N] --out DIR\n"
                    "       mpirun -n K nscd sweep ... --out DIR      (K ranks, --jobs runs at a time each)\n\n"
                    "Runs `nscd biaxial` for every eta and seed (parallel processes), then writes\n"
                    "DIR/comparison.md and DIR/comparison.csv (our values beside the paper's) and\n"
@@ -482,11 +491,11 @@ int sweep_command(int argc, char** argv) {
     if (!args.positional().empty()) throw cli::UsageError("unexpected argument '" + args.positional()[0] + "'");
     if (!args.has("out")) throw cli::UsageError("option --out is required");
     SweepSettings settings;
-    const std::vector<double> etas = parse_etas(args.text("eta", "0:0.7:0.1"));
-    const int seeds = args.integer("seeds", 1, 1);
+    const std::vector<double> etas = parse_etas(args.text("eta", kDefaultEtas));
+    const int seeds = args.integer("seeds", kDefaultSeeds, 1);
     const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     const int local_jobs = args.integer("jobs", cores, 1);
-    const int rank_jobs = args.integer("jobs", 1, 1);
+    const int rank_jobs = args.integer("jobs", kDefaultJobsPerRank, 1);
     settings.preset = args.text("preset", biaxial_presets().front().name);
     if (!find_biaxial_preset(settings.preset))
       throw cli::UsageError("option --preset: '" + settings.preset + "' is not one of " + biaxial_preset_names());
