@@ -10,12 +10,15 @@
 #include "experiments/granular/config.hpp"
 #include "solvers/options.hpp"
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
 #include <iostream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -47,6 +50,7 @@ const std::vector<cli::OptionSpec>& biaxial_options() {
         {"out", true, "the run's folder (created)", "DIR"},
         {"resume", false, "continue the run in --out from its checkpoint (parameters from DIR/parameters.toml)"},
         {"quiet", false, "no progress line"},
+        {"log-every", true, "also a full progress line every S seconds, kept in a log (what nscd sweep passes its runs)", "S"},
         {"summarize", false, "recompute DIR/summary.toml, the pdf CSVs and the plots of a finished run in --out"},
         {"dump-step", true, "write these steps' local problems as FCLIB files DIR/dumps/step_N.hdf5 (global step numbers)", "N,..."},
         {"no-plots", false, "skip the matplotlib plots (scripts/plot_biaxial.py)"},
@@ -185,16 +189,25 @@ std::string parameters_toml(const BiaxialParameters& parameters, const Config& c
   return out.str();
 }
 
-// The progress line on stderr (none with --quiet).
-std::function<void(const BiaxialProgress&)> progress_line(bool quiet, double eps_q_max) {
-  return [quiet, eps_q_max](const BiaxialProgress& pr) {
-    if (quiet) return;
+// The progress line on stderr: rewritten in place (none with --quiet), and with
+// log_every > 0 a newline-terminated line at most every log_every seconds (for a log file:
+// nscd sweep's runs write theirs to RUN/log.txt).
+std::function<void(const BiaxialProgress&)> progress_line(bool quiet, double eps_q_max, double log_every) {
+  auto last_logged = std::make_shared<std::chrono::steady_clock::time_point>(std::chrono::steady_clock::now());
+  return [quiet, eps_q_max, log_every, last_logged](const BiaxialProgress& pr) {
+    char line[256];
     if (pr.stage == BiaxialStage::compaction)
-      std::fprintf(stderr, "\r[compaction] step %lld  nu %.4f            ", pr.step, pr.solid_fraction);
+      std::snprintf(line, sizeof line, "[compaction] step %lld  nu %.4f", pr.step, pr.solid_fraction);
     else
-      std::fprintf(stderr, "\r[biaxial] eps_q %.4f/%.3f  q/p %.3f  nu %.4f  I %.1e  %.0f steps/s  ETA %s    ",
-                   pr.eps_q, eps_q_max, pr.q_over_p, pr.solid_fraction, pr.inertia_number, pr.steps_per_second,
-                   format_duration(pr.eta_seconds).c_str());
+      std::snprintf(line, sizeof line, "[biaxial] step %lld  eps_q %.4f/%.3f  q/p %.3f  nu %.4f  I %.1e  %.1f steps/s  ETA %s",
+                    pr.step, pr.eps_q, eps_q_max, pr.q_over_p, pr.solid_fraction, pr.inertia_number, pr.steps_per_second,
+                    format_duration(std::max(0.0, pr.eta_seconds)).c_str());
+    if (!quiet) std::fprintf(stderr, "\r%s    ", line);
+    const auto now = std::chrono::steady_clock::now();
+    if (log_every > 0 && std::chrono::duration<double>(now - *last_logged).count() >= log_every) {
+      *last_logged = now;
+      std::fprintf(stderr, quiet ? "%s\n" : "\n%s\n", line);
+    }
     std::fflush(stderr);
   };
 }
@@ -225,7 +238,9 @@ int biaxial_command(int argc, char** argv) {
     cli::write_text_atomically((fs::path(out) / "parameters.toml").string(), parameters_toml(parameters, config));
   }
   const bool quiet = args.has("quiet");
-  const BiaxialResult r = run_biaxial(parameters, out, resume, progress_line(quiet, parameters.eps_q_max), extras);
+  const double log_every = args.has("log-every") ? args.positive("log-every", 60.0) : 0.0;
+  const BiaxialResult r =
+      run_biaxial(parameters, out, resume, progress_line(quiet, parameters.eps_q_max, log_every), extras);
   if (!quiet) std::fprintf(stderr, "\n");
   const char* compaction_note = r.compaction_converged ? "" : " (compaction stopped at its step limit before equilibrium)";
   if (parameters.eps_q_max == 0.0) {

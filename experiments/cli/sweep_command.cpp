@@ -27,6 +27,7 @@
 #include "experiments/cli/cli.hpp"
 #include "experiments/granular/biaxial.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -34,8 +35,10 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
+#include <sstream>
 #include <fcntl.h>
 // The C API only (not the deprecated C++ bindings that mpi.h would pull in).
 #define OMPI_SKIP_MPICXX 1
@@ -62,6 +65,15 @@ constexpr const char* kExitWithParent = "NSCD_EXIT_WITH_PARENT";
 constexpr const char* kDefaultEtas = "0:0.7:0.1";  // the paper's eta range
 constexpr int kDefaultSeeds = 1;                   // seeds per eta
 constexpr int kDefaultJobsPerRank = 1;             // under MPI (alone: one per core)
+constexpr double kDefaultProgressEvery = 300.0;    // s between the lines on the running runs
+constexpr double kRunLogEvery = 60.0;              // s between a run's progress lines in its log.txt
+constexpr auto kIdle = std::chrono::milliseconds(50);  // polling interval (runs last seconds to hours)
+
+std::string cli_number(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", x);
+  return buf;
+}
 
 const std::vector<cli::OptionSpec>& sweep_options() {
   static const std::vector<cli::OptionSpec> specs = {
@@ -78,6 +90,10 @@ const std::vector<cli::OptionSpec>& sweep_options() {
       {"tol", true, "solver tolerance per step", "T"},
       {"set", true, "parameter overrides passed to every run: key=value[,key=value...]", "K=V,..."},
       {"out", true, "the sweep's folder (created)", "DIR"},
+      {"progress-every", true,
+       "seconds between the lines on the running runs (each run's latest progress, from its log.txt; default " +
+           cli_number(kDefaultProgressEvery) + ")",
+       "S"},
       {"help", false, "show this help"},
   };
   return specs;
@@ -121,6 +137,7 @@ struct SweepSettings {
   std::string preset;
   std::string solver, tol, overrides;  // empty: not given
   fs::path out;
+  double progress_every = kDefaultProgressEvery;  // s
   std::string self;  // this executable
   std::vector<Run> runs;
 };
@@ -130,7 +147,8 @@ bool finished(const Run& run) { return fs::exists(run.folder / "summary.toml"); 
 // The `nscd biaxial` command of one run: a resume when the run left a checkpoint,
 // a fresh start otherwise (then its folder is created).
 std::vector<std::string> biaxial_argv(const SweepSettings& s, const Run& run) {
-  std::vector<std::string> a = {s.self, "biaxial", "--out", run.folder.string(), "--quiet", "--no-plots"};
+  std::vector<std::string> a = {s.self, "biaxial", "--out", run.folder.string(), "--quiet", "--no-plots",
+                                 "--log-every", cli_number(std::min(kRunLogEvery, s.progress_every))};
   if (fs::exists(run.folder / "checkpoint.h5")) {
     a.push_back("--resume");
   } else {
@@ -217,7 +235,38 @@ class ChildPool {
     return out;
   }
 
+  // Every settings_.progress_every seconds, one line per running run: its latest progress
+  // line, the last line of its log.txt (nscd biaxial --log-every).
+  void report_running() {
+    const auto now = std::chrono::steady_clock::now();
+    if (std::chrono::duration<double>(now - last_report_).count() < settings_.progress_every) return;
+    last_report_ = now;
+    for (const auto& [pid, child] : children_) {
+      const Run& run = settings_.runs[static_cast<std::size_t>(child.index)];
+      const double minutes = std::chrono::duration<double>(now - child.started).count() / 60.0;
+      std::fprintf(stderr, "[sweep] running %s (%.0f min): %s\n", run.folder.filename().c_str(), minutes,
+                   last_line(run.folder / "log.txt").c_str());
+    }
+  }
+
  private:
+  // The last non-empty line of a file, from its last 4 KiB ("no progress yet" when none).
+  static std::string last_line(const fs::path& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return "no progress yet";
+    in.seekg(0, std::ios::end);
+    const std::streamoff size = in.tellg();
+    const std::streamoff start = std::max<std::streamoff>(0, size - 4096);
+    in.seekg(start);
+    std::string tail(static_cast<std::size_t>(size - start), '\0');
+    in.read(tail.data(), static_cast<std::streamsize>(tail.size()));
+    std::string line, last;
+    std::istringstream lines(tail);
+    while (std::getline(lines, line))
+      if (!line.empty() && line.find_first_not_of(" \r") != std::string::npos) last = line;
+    return last.empty() ? "no progress yet" : last;
+  }
+
   struct Child {
     int index;
     std::chrono::steady_clock::time_point started;
@@ -237,6 +286,7 @@ class ChildPool {
   int rank_;
   std::map<pid_t, Child> children_;
   std::map<pid_t, int> statuses_;
+  std::chrono::steady_clock::time_point last_report_ = std::chrono::steady_clock::now();
 };
 
 // The progress lines and the counts of the final line.
@@ -289,7 +339,10 @@ void run_local(const SweepSettings& settings, int jobs, Progress& progress) {
   std::size_t next = 0;
   while (next < queue.size() || pool.running() > 0) {
     while (next < queue.size() && pool.running() < jobs) pool.start(queue[next++]);
-    for (const Outcome& o : pool.reap(true)) progress.record(o, -1);
+    const std::vector<Outcome> ended = pool.reap(false);
+    for (const Outcome& o : ended) progress.record(o, -1);
+    pool.report_running();
+    if (ended.empty()) std::this_thread::sleep_for(kIdle);
   }
 }
 
@@ -299,7 +352,6 @@ void run_local(const SweepSettings& settings, int jobs, Progress& progress) {
 // that follows it. Rank 0 answers a request with a run index, or -1: nothing left, stop.
 constexpr int kTagToRoot = 1, kTagAssign = 2;
 constexpr double kRequest = 0.0, kResult = 1.0;
-constexpr auto kIdle = std::chrono::milliseconds(50);  // polling interval (runs last seconds to hours)
 
 void check_mpi(int rc, const char* what) {
   if (rc != MPI_SUCCESS) throw std::runtime_error(std::string("MPI: ") + what + " failed");
@@ -336,6 +388,7 @@ void farm_root(const SweepSettings& settings, const std::vector<int>& todo, int 
       ++reported;
       busy = true;
     }
+    pool.report_running();
     while (pool.running() < jobs && next < total) {
       pool.start(todo[static_cast<std::size_t>(next++)]);
       busy = true;
@@ -383,6 +436,7 @@ void farm_worker(const SweepSettings& settings, const std::vector<int>& todo, in
       check_mpi(MPI_Send(message, 4, MPI_DOUBLE, 0, kTagToRoot, MPI_COMM_WORLD), "MPI_Send");
       busy = true;
     }
+    pool.report_running();
     if (!stop && !asking && pool.running() < jobs) {
       double message[4] = {kRequest, -1.0, 0.0, 0.0};
       check_mpi(MPI_Send(message, 4, MPI_DOUBLE, 0, kTagToRoot, MPI_COMM_WORLD), "MPI_Send");
@@ -503,6 +557,7 @@ int sweep_command(int argc, char** argv) {
     settings.tol = args.text("tol", "");
     settings.overrides = args.text("set", "");
     settings.out = args.text("out", "");
+    settings.progress_every = args.positive("progress-every", kDefaultProgressEvery);
     cli::check_output_folder(settings.out.string(), "out");
     settings.self = fs::read_symlink("/proc/self/exe").string();
     for (double eta : etas)

@@ -146,3 +146,29 @@ TEST_CASE("sweep under mpirun: a sweep killed part way resumes to the local pool
   REQUIRE(resumed.exit_code == 0);
   require_same_report(local, killed);
 }
+
+TEST_CASE("sweep: the running runs' progress from their logs every --progress-every seconds", "[sweep]") {
+  TempDir tmp;
+  const std::string out = tmp.file("sweep");
+  // One run of a few seconds (300 particles), reported on every 0.5 s.
+  const auto r = run_command(nscd_binary() +
+                             " sweep --preset quick --eta 0.3 --set particles=300,eps_q_max=0.02 --jobs 1"
+                             " --progress-every 0.5 --out " + out);
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+  CHECK(r.output.find("[sweep] running eta_0.30_seed_1 (") != std::string::npos);
+  // The run's log holds its progress lines, one per line (not the terminal's rewritten line).
+  const std::string log = read_file(fs::path(out) / "eta_0.30_seed_1" / "log.txt");
+  INFO(log);
+  CHECK(log.find("[compaction] step ") != std::string::npos);
+  CHECK(log.find("[biaxial] step ") != std::string::npos);
+  CHECK(log.find('\r') == std::string::npos);
+  // And the sweep's lines quote them.
+  CHECK((r.output.find(": [compaction] step ") != std::string::npos ||
+         r.output.find(": [biaxial] step ") != std::string::npos));
+  // A bad value is one line naming the option.
+  const auto bad = run_command(nscd_binary() + " sweep --preset quick --progress-every 0 --out " + tmp.file("bad"));
+  CHECK(bad.exit_code == 2);
+  CHECK(bad.output.find("--progress-every") != std::string::npos);
+  CHECK(!fs::exists(tmp.file("bad")));
+}
