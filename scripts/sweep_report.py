@@ -12,8 +12,12 @@ snapshots/. Writes
   SWEEP_DIR/comparison.md    the same with the paper's stated values beside ours, whether our
                              trend over eta has the paper's shape (rules written in the file),
                              the linear fits of sin phi* against eta and alpha, the sizes, the
-                             quasi-static check of every run (passed or not, and why), and z and
-                             the floating fraction under each connectivity definition
+                             quasi-static check of every run (passed or not, and why), z and
+                             the floating fraction under each connectivity definition, and a
+                             table of every run folder, finished or not: the strain reached, the
+                             steps, the step time and its cost per particle-step, the
+                             unconverged steps (from checkpoint.h5). Run on a sweep that is
+                             still going, it reports the runs finished so far.
   SWEEP_DIR/plots/*.png      the paper's figures, and quasi_static_vs_eta.png (the quasi-static
                              check of each run's residual state against its bounds)
 
@@ -421,6 +425,77 @@ def sizes_text(runs, etas, table):
     return "\n".join(parts), (max(ends) if ends else float("nan"))
 
 
+def run_costs(sweep):
+    """Every run folder of the sweep, finished or not: how far it got and what it cost, from
+    parameters.toml, series.csv and the checkpoint's step history (history/seconds, the
+    solver's status per step; metadata shear_start_step)."""
+    rows = []
+    for name in sorted(os.listdir(sweep)):
+        path = os.path.join(sweep, name)
+        if not RUN_RE.match(name) or not os.path.isdir(path):
+            continue
+        row = dict(name=name, state="not started", eps_q=float("nan"), eps_q_max=float("nan"), particles=0,
+                   steps=0, shear_steps=0, seconds=float("nan"), unconverged=0)
+        try:
+            with open(os.path.join(path, "parameters.toml")) as f:
+                for line in f:
+                    key, _, value = (x.strip() for x in line.partition("="))
+                    try:
+                        if key == "particles":
+                            row["particles"] = int(value)
+                        elif key == "eps_q_max":
+                            row["eps_q_max"] = float(value)
+                    except ValueError:
+                        warn("%s/parameters.toml: %s = %s is not a number" % (path, key, value))
+        except OSError:
+            pass
+        try:
+            series = npl.read_series(os.path.join(path, "series.csv"))
+            row["eps_q"] = float(np.nanmax(series["eps_q"]))
+        except (npl.InputError, KeyError, ValueError):
+            pass
+        checkpoint = os.path.join(path, "checkpoint.h5")
+        if os.path.exists(checkpoint):
+            import h5py
+            try:
+                with h5py.File(checkpoint, "r") as f:
+                    seconds = np.asarray(f["history/seconds"], dtype=float)
+                    status = np.asarray(f["history/status"])
+                    meta = dict(zip(npl._strings(f["metadata/keys"]), npl._strings(f["metadata/values"])))
+                try:  # the stage "compaction" has no shear step yet
+                    start = len(seconds) if meta.get("stage") == "compaction" else int(float(meta["shear_start_step"]))
+                except (KeyError, ValueError):
+                    start = len(seconds)
+                row.update(steps=len(seconds), shear_steps=max(0, len(seconds) - start),
+                           seconds=float(seconds.sum()), unconverged=int(np.count_nonzero(status != 0)))
+            except (OSError, KeyError) as e:
+                warn("%s: unreadable (%s); its cost is not shown" % (checkpoint, e))
+        if os.path.exists(os.path.join(path, "summary.toml")):
+            row["state"] = "finished"
+        elif row["steps"] > 0:
+            row["state"] = "shearing" if row["shear_steps"] > 0 else "compacting"
+        rows.append(row)
+    return rows
+
+
+def costs_md(rows):
+    lines = ["## The runs: how far each got and what it cost", "",
+             "From each run folder, finished or not (`checkpoint.h5`: the solver's seconds and status of every "
+             "step since the start, up to the last checkpoint): the strain reached, the steps (compaction and "
+             "shear), the time spent in steps, that time per particle and per step, and the steps that ended "
+             "above the solver's tolerance.", "",
+             "| run | state | ε_q reached | steps (shear) | step time | s per particle-step | unconverged steps |",
+             "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        reached = ("%.3f of %.2f" % (r["eps_q"], r["eps_q_max"])) if math.isfinite(r["eps_q"]) else "–"
+        per = (r["seconds"] / (r["steps"] * r["particles"])) if r["steps"] and r["particles"] else float("nan")
+        lines.append("| %s | %s | %s | %s | %s | %s | %s |" % (
+            r["name"], r["state"], reached, ("%d (%d)" % (r["steps"], r["shear_steps"])) if r["steps"] else "–",
+            ("%.0f s" % r["seconds"]) if math.isfinite(r["seconds"]) else "–",
+            ("%.2e" % per) if math.isfinite(per) else "–", r["unconverged"] if r["steps"] else "–"))
+    return lines + [""]
+
+
 def write_md(path, runs, etas, table, fits, crossings):
     sizes, max_eps_q = sizes_text(runs, etas, table)
     qp = [table[e]["q_over_p"][0] for e in etas]
@@ -430,6 +505,7 @@ def write_md(path, runs, etas, table, fits, crossings):
              "table of what the paper states: `docs/biaxial.md`." % PAPER_REF, "",
              "## What was run", "", sizes, "",
              caveat_text(runs, max_eps_q), ""]
+    lines += costs_md(run_costs(os.path.dirname(path) or "."))
     head = ["quantity"] + ["η = %.2f" % e for e in etas] + ["paper η = 0", "paper η = 0.7",
                                                              "paper's trend", "ours", "matches"]
     lines += ["## Comparison", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]

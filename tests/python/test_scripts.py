@@ -188,3 +188,32 @@ def test_paraview_picture_draws_a_packing(tmp_path):
     finally:
         server.terminate()
         server.wait()
+
+
+def test_sweep_report_says_how_far_each_run_got_and_what_it_cost(tmp_path):
+    """A finished run and one not started: the report's table of runs names both."""
+    import shutil
+    import pytest
+    nscd = os.path.join(ROOT, "build", "nscd")
+    if not os.path.exists(nscd):
+        pytest.skip("build/nscd missing")
+    finished = tmp_path / "eta_0.20_seed_1"
+    made = subprocess.run([nscd, "biaxial", "--preset", "quick", "--eta", "0.2", "--quiet", "--no-plots",
+                           "--set", "particles=40,eps_q_max=0.02", "--out", str(finished)],
+                          capture_output=True, text=True, timeout=300)
+    assert made.returncode == 0, made.stderr
+    waiting = tmp_path / "eta_0.40_seed_1"
+    waiting.mkdir()
+    shutil.copy(finished / "parameters.toml", waiting / "parameters.toml")
+    done = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sweep_report.py"), str(tmp_path)],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    text = (tmp_path / "comparison.md").read_text()
+    table = [[c.strip() for c in line.strip().strip("|").split("|")] for line in text.splitlines()
+             if line.startswith("| eta_")]
+    rows = {cells[0]: cells for cells in table if len(cells) == 7}  # the table of runs (7 columns)
+    assert rows["eta_0.20_seed_1"][1] == "finished"
+    steps, shear = rows["eta_0.20_seed_1"][3].replace("(", "").replace(")", "").split()
+    assert int(steps) > int(shear) > 0
+    assert float(rows["eta_0.20_seed_1"][5]) > 0  # s per particle-step
+    assert rows["eta_0.40_seed_1"][1] == "not started"
