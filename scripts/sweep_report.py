@@ -470,6 +470,8 @@ def run_costs(sweep):
                            seconds=float(seconds.sum()), unconverged=int(np.count_nonzero(status != 0)))
             except (OSError, KeyError) as e:
                 warn("%s: unreadable (%s); its cost is not shown" % (checkpoint, e))
+        if os.path.exists(os.path.join(path, "parameters.toml")):
+            row["state"] = "started, no checkpoint yet"
         if os.path.exists(os.path.join(path, "summary.toml")):
             row["state"] = "finished"
         elif row["steps"] > 0:

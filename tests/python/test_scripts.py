@@ -216,4 +216,4 @@ def test_sweep_report_says_how_far_each_run_got_and_what_it_cost(tmp_path):
     steps, shear = rows["eta_0.20_seed_1"][3].replace("(", "").replace(")", "").split()
     assert int(steps) > int(shear) > 0
     assert float(rows["eta_0.20_seed_1"][5]) > 0  # s per particle-step
-    assert rows["eta_0.40_seed_1"][1] == "not started"
+    assert rows["eta_0.40_seed_1"][1] == "started, no checkpoint yet"
