@@ -28,11 +28,7 @@ using bench_step::Settings;
 
 constexpr int kMaxInteger = 1 << 30;  // the bound of --particles and --dump-steps values
 
-std::string number(double x) {
-  std::ostringstream s;
-  s << x;
-  return s.str();
-}
+using cli::number;
 
 std::string joined(const std::vector<int>& values) {
   std::string out;

@@ -29,11 +29,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string number(double x) {
-  std::ostringstream s;
-  s << x;
-  return s.str();
-}
+using cli::number;
 
 // The defaults the help quotes are the first preset's (BiaxialParameters' in-class values).
 const std::vector<cli::OptionSpec>& biaxial_options() {

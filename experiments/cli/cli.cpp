@@ -52,6 +52,12 @@ std::string Arguments::text(const std::string& name, const std::string& fallback
   return it == values_.end() ? fallback : it->second;
 }
 
+std::string number(double x) {
+  std::ostringstream s;
+  s << x;
+  return s.str();
+}
+
 double parse_real(const std::string& option, const std::string& text) {
   const char* s = text.c_str();
   char* end = nullptr;

@@ -51,6 +51,9 @@ std::string help_text(const std::vector<OptionSpec>& specs);
 // Parses a number, or throws UsageError("option --NAME: ... ").
 double parse_real(const std::string& option, const std::string& text);
 
+// A number as the help texts show it: the shortest form of the default stream (0.0001, 1e-08).
+std::string number(double x);
+
 // Writes text to path atomically (temporary file in the same folder, then rename).
 // Throws UsageError naming the path when it cannot be written.
 void write_text_atomically(const std::string& path, const std::string& text);

@@ -42,11 +42,7 @@ std::string exact(double v) {
 
 namespace {
 
-std::string number(double x) {
-  std::ostringstream s;
-  s << x;
-  return s.str();
-}
+using cli::number;
 
 // The help quotes DropParameters' in-class defaults.
 const std::vector<cli::OptionSpec>& drop_options() {

@@ -29,11 +29,7 @@ struct Perturbation {
   int seed = 1;
 };
 
-std::string number(double x) {
-  std::ostringstream s;
-  s << x;
-  return s.str();
-}
+using cli::number;
 
 // The help quotes Perturbation's defaults.
 const std::vector<cli::OptionSpec>& perturb_options() {

@@ -16,11 +16,7 @@ namespace nscd {
 
 namespace {
 
-std::string number(double x) {
-  std::ostringstream s;
-  s << x;
-  return s.str();
-}
+using cli::number;
 
 const char* triangular_mass_name(TriangularMassReading reading) {
   return reading == TriangularMassReading::as_given ? "as-given" : "symmetric";

@@ -6,11 +6,7 @@ namespace nscd::cli {
 
 namespace {
 
-std::string number(double x) {
-  std::ostringstream s;
-  s << x;
-  return s.str();
-}
+using cli::number;
 
 SweepOrder parse_sweep(const std::string& s) {
   SweepOrder order = SweepOrder::forward;

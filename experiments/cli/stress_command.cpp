@@ -46,11 +46,7 @@ SolverOptions stress_solver_options() {
   return options;
 }
 
-std::string number(double x) {
-  std::ostringstream s;
-  s << x;
-  return s.str();
-}
+using cli::number;
 
 // The help quotes stress_solver_options().
 const std::vector<cli::OptionSpec>& stress_options() {

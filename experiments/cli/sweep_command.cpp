@@ -69,12 +69,6 @@ constexpr double kDefaultProgressEvery = 300.0;    // s between the lines on the
 constexpr double kRunLogEvery = 60.0;              // s between a run's progress lines in its log.txt
 constexpr auto kIdle = std::chrono::milliseconds(50);  // polling interval (runs last seconds to hours)
 
-std::string cli_number(double x) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", x);
-  return buf;
-}
-
 const std::vector<cli::OptionSpec>& sweep_options() {
   static const std::vector<cli::OptionSpec> specs = {
       {"preset", true, "one of " + biaxial_preset_names() + " (nscd biaxial --help lists their values; default " +
@@ -92,7 +86,7 @@ const std::vector<cli::OptionSpec>& sweep_options() {
       {"out", true, "the sweep's folder (created)", "DIR"},
       {"progress-every", true,
        "seconds between the lines on the running runs (each run's latest progress, from its log.txt; default " +
-           cli_number(kDefaultProgressEvery) + ")",
+           cli::number(kDefaultProgressEvery) + ")",
        "S"},
       {"help", false, "show this help"},
   };
@@ -148,7 +142,7 @@ bool finished(const Run& run) { return fs::exists(run.folder / "summary.toml"); 
 // a fresh start otherwise (then its folder is created).
 std::vector<std::string> biaxial_argv(const SweepSettings& s, const Run& run) {
   std::vector<std::string> a = {s.self, "biaxial", "--out", run.folder.string(), "--quiet", "--no-plots",
-                                 "--log-every", cli_number(std::min(kRunLogEvery, s.progress_every))};
+                                 "--log-every", cli::number(std::min(kRunLogEvery, s.progress_every))};
   if (fs::exists(run.folder / "checkpoint.h5")) {
     a.push_back("--resume");
   } else {
@@ -214,15 +208,11 @@ class ChildPool {
     children_[pid] = {index, std::chrono::steady_clock::now()};
   }
 
-  // The children that ended; with `block`, waits for one (when any runs). Only this
+  // The children that ended (without waiting: the loops poll). Only this
   // pool's own children are waited for (under MPI the library may have its own).
-  std::vector<Outcome> reap(bool block) {
+  std::vector<Outcome> reap() {
     std::vector<Outcome> out;
     int status = 0;
-    if (block && !children_.empty()) {
-      const pid_t pid = ::waitpid(-1, &status, 0);
-      if (pid > 0) collect(pid, status, out);
-    }
     std::vector<pid_t> ended;
     for (const auto& [pid, child] : children_) {
       if (::waitpid(pid, &status, WNOHANG) == pid) {
@@ -339,7 +329,7 @@ void run_local(const SweepSettings& settings, int jobs, Progress& progress) {
   std::size_t next = 0;
   while (next < queue.size() || pool.running() > 0) {
     while (next < queue.size() && pool.running() < jobs) pool.start(queue[next++]);
-    const std::vector<Outcome> ended = pool.reap(false);
+    const std::vector<Outcome> ended = pool.reap();
     for (const Outcome& o : ended) progress.record(o, -1);
     pool.report_running();
     if (ended.empty()) std::this_thread::sleep_for(kIdle);
@@ -383,7 +373,7 @@ void farm_root(const SweepSettings& settings, const std::vector<int>& todo, int 
   int reported = 0, stopped = 0;
   while (reported < total || stopped < ranks - 1) {
     bool busy = false;
-    for (const Outcome& o : pool.reap(false)) {
+    for (const Outcome& o : pool.reap()) {
       progress.record(o, 0);
       ++reported;
       busy = true;
@@ -431,7 +421,7 @@ void farm_worker(const SweepSettings& settings, const std::vector<int>& todo, in
   MPI_Request reply = MPI_REQUEST_NULL;
   while (!stop || pool.running() > 0) {
     bool busy = false;
-    for (const Outcome& o : pool.reap(false)) {
+    for (const Outcome& o : pool.reap()) {
       double message[4] = {kResult, static_cast<double>(o.run), o.ok ? 1.0 : 0.0, o.seconds};
       check_mpi(MPI_Send(message, 4, MPI_DOUBLE, 0, kTagToRoot, MPI_COMM_WORLD), "MPI_Send");
       busy = true;
