@@ -208,10 +208,10 @@ def test_sweep_report_says_how_far_each_run_got_and_what_it_cost(tmp_path):
     done = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sweep_report.py"), str(tmp_path)],
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    text = (tmp_path / "comparison.md").read_text()
-    table = [[c.strip() for c in line.strip().strip("|").split("|")] for line in text.splitlines()
-             if line.startswith("| eta_")]
-    rows = {cells[0]: cells for cells in table if len(cells) == 7}  # the table of runs (7 columns)
+    assert "runs.md" in (tmp_path / "comparison.md").read_text()
+    text = (tmp_path / "runs.md").read_text()
+    rows = {cells[0]: cells for cells in ([c.strip() for c in line.strip().strip("|").split("|")]
+                                          for line in text.splitlines() if line.startswith("| eta_"))}
     assert rows["eta_0.20_seed_1"][1] == "finished"
     steps, shear = rows["eta_0.20_seed_1"][3].replace("(", "").replace(")", "").split()
     assert int(steps) > int(shear) > 0
