@@ -437,19 +437,10 @@ def run_costs(sweep):
             continue
         row = dict(name=name, state="not started", eps_q=float("nan"), eps_q_max=float("nan"), particles=0,
                    steps=0, shear_steps=0, seconds=float("nan"), unconverged=0)
-        try:
-            with open(os.path.join(path, "parameters.toml")) as f:
-                for line in f:
-                    key, _, value = (x.strip() for x in line.partition("="))
-                    try:
-                        if key == "particles":
-                            row["particles"] = int(value)
-                        elif key == "eps_q_max":
-                            row["eps_q_max"] = float(value)
-                    except ValueError:
-                        warn("%s/parameters.toml: %s = %s is not a number" % (path, key, value))
-        except OSError:
-            pass
+        parameters = npl.read_flat_toml(os.path.join(path, "parameters.toml")) or {}
+        if math.isfinite(fnum(parameters.get("particles"))):
+            row["particles"] = int(parameters["particles"])
+        row["eps_q_max"] = fnum(parameters.get("eps_q_max"))
         try:
             series = npl.read_series(os.path.join(path, "series.csv"))
             row["eps_q"] = float(np.nanmax(series["eps_q"]))
@@ -471,7 +462,7 @@ def run_costs(sweep):
                            seconds=float(seconds.sum()), unconverged=int(np.count_nonzero(status != 0)))
             except (OSError, KeyError) as e:
                 warn("%s: unreadable (%s); its cost is not shown" % (checkpoint, e))
-        if os.path.exists(os.path.join(path, "parameters.toml")):
+        if parameters:
             row["state"] = "started, no checkpoint yet"
         if os.path.exists(os.path.join(path, "summary.toml")):
             row["state"] = "finished"

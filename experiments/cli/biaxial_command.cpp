@@ -18,7 +18,6 @@
 #include <filesystem>
 #include <functional>
 #include <iostream>
-#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -189,8 +188,7 @@ std::string parameters_toml(const BiaxialParameters& parameters, const Config& c
 // log_every > 0 a newline-terminated line at most every log_every seconds (for a log file:
 // nscd sweep's runs write theirs to RUN/log.txt).
 std::function<void(const BiaxialProgress&)> progress_line(bool quiet, double eps_q_max, double log_every) {
-  auto last_logged = std::make_shared<std::chrono::steady_clock::time_point>(std::chrono::steady_clock::now());
-  return [quiet, eps_q_max, log_every, last_logged](const BiaxialProgress& pr) {
+  return [quiet, eps_q_max, log_every, last_logged = std::chrono::steady_clock::now()](const BiaxialProgress& pr) mutable {
     char line[256];
     if (pr.stage == BiaxialStage::compaction)
       std::snprintf(line, sizeof line, "[compaction] step %lld  nu %.4f", pr.step, pr.solid_fraction);
@@ -200,8 +198,8 @@ std::function<void(const BiaxialProgress&)> progress_line(bool quiet, double eps
                     format_duration(std::max(0.0, pr.eta_seconds)).c_str());
     if (!quiet) std::fprintf(stderr, "\r%s    ", line);
     const auto now = std::chrono::steady_clock::now();
-    if (log_every > 0 && std::chrono::duration<double>(now - *last_logged).count() >= log_every) {
-      *last_logged = now;
+    if (log_every > 0 && std::chrono::duration<double>(now - last_logged).count() >= log_every) {
+      last_logged = now;
       std::fprintf(stderr, quiet ? "%s\n" : "\n%s\n", line);
     }
     std::fflush(stderr);

@@ -146,6 +146,14 @@ def test_certify_existence_refuses_bad_input_in_one_line():
 PICTURE = os.path.join(ROOT, "scripts", "paraview-picture")
 
 
+def tiny_biaxial_run(nscd, out, eta, particles, eps_q_max):
+    """A quick-preset biaxial run of a few particles into out (asserts that it ends well)."""
+    made = subprocess.run([nscd, "biaxial", "--preset", "quick", "--eta", str(eta), "--quiet", "--no-plots",
+                           "--set", f"particles={particles},eps_q_max={eps_q_max}", "--out", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert made.returncode == 0, made.stderr
+
+
 def test_paraview_picture_refuses_bad_input_in_one_line(tmp_path):
     # The arguments are checked before ParaView is imported: this runs without it.
     for args, words in ((["no-such.xdmf", str(tmp_path / "x.png")], "no such file"),
@@ -168,10 +176,7 @@ def test_paraview_picture_draws_a_packing(tmp_path):
     if not (pvbatch and xvfb and os.path.exists(nscd)):
         pytest.skip("pvbatch, Xvfb or build/nscd missing")
     run_dir = tmp_path / "run"
-    made = subprocess.run([nscd, "biaxial", "--preset", "quick", "--eta", "0.5", "--quiet", "--no-plots",
-                           "--set", "particles=100,eps_q_max=0.01", "--out", str(run_dir)],
-                          capture_output=True, text=True, timeout=300)
-    assert made.returncode == 0, made.stderr
+    tiny_biaxial_run(nscd, run_dir, eta=0.5, particles=100, eps_q_max=0.01)
     display = ":%d" % (50 + os.getpid() % 1000)
     server = subprocess.Popen([xvfb, display, "-noreset", "-screen", "0", "1024x1024x24", "-nolisten", "tcp"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -198,10 +203,7 @@ def test_sweep_report_says_how_far_each_run_got_and_what_it_cost(tmp_path):
     if not os.path.exists(nscd):
         pytest.skip("build/nscd missing")
     finished = tmp_path / "eta_0.20_seed_1"
-    made = subprocess.run([nscd, "biaxial", "--preset", "quick", "--eta", "0.2", "--quiet", "--no-plots",
-                           "--set", "particles=40,eps_q_max=0.02", "--out", str(finished)],
-                          capture_output=True, text=True, timeout=300)
-    assert made.returncode == 0, made.stderr
+    tiny_biaxial_run(nscd, finished, eta=0.2, particles=40, eps_q_max=0.02)
     waiting = tmp_path / "eta_0.40_seed_1"
     waiting.mkdir()
     shutil.copy(finished / "parameters.toml", waiting / "parameters.toml")
