@@ -46,7 +46,7 @@ const std::vector<cli::OptionSpec>& bench_step_options() {
       {"steps", true, "timed steps per packing (default " + std::to_string(d.steps) + ")", "N"},
       {"settle", true, "untimed compaction steps before timing (default " + std::to_string(d.settle) + ")", "N"},
       {"solver", true, "backend (default " + d.solver + ")", "NAME"},
-      {"tol", true, "solver tolerance (default " + number(d.tolerance) + ")", "T"},
+      {"tol", true, "solver tolerance (default " + number(d.tolerance) + "; with --from: the runs' own unless given)", "T"},
       {"from", true, "biaxial run folders: time the first shear steps from their compacted packings", "RUN,..."},
       {"snapshot", true, "with --from: start from RUN/snapshots/NAME.h5 (default " + d.snapshot + "; e.g. eps_q_0.2000)", "NAME"},
       {"per-step", true, "with --from: write each timed step's contacts, sweeps, error and seconds as CSV", "FILE.csv"},
@@ -86,7 +86,7 @@ void check_from_flags(const cli::Arguments& args) {
   for (const char* o : {"dump-steps", "dump-unconverged", "dump-form", "per-step", "fallback", "snapshot"})
     if (args.has(o) && !from) throw cli::UsageError(std::string("option --") + o + ": needs --from");
   if (from)
-    for (const char* o : {"particles", "eta", "settle", "solver", "tol"})
+    for (const char* o : {"particles", "eta", "settle", "solver"})
       if (args.has(o))
         throw cli::UsageError(std::string("option --") + o + ": --from takes the runs' own packings and solver settings");
 }
@@ -105,6 +105,7 @@ void read_packing_flags(const cli::Arguments& args, Settings& s) {
 // The flags of --from.
 void read_shear_flags(const cli::Arguments& args, Settings& s) {
   s.runs = args.list("from", "");
+  s.tolerance = args.positive("tol", s.tolerance);  // applied only when given (shear_step_options)
   s.snapshot = args.text("snapshot", s.snapshot);
   if (s.snapshot.empty() || s.snapshot.find('/') != std::string::npos || s.snapshot == "." || s.snapshot == "..")
     throw cli::UsageError("option --snapshot: '" + s.snapshot +

@@ -42,6 +42,7 @@ StepOptions shear_step_options(StepOptions o, const Settings& s, const cli::Argu
   o.assemble_delassus = current.assemble_delassus;
   cli::apply_nsgs_flags(args, o.solver_options.nsgs);
   if (s.fallback) o.fallback_solver = *s.fallback;
+  if (args.has("tol")) o.solver_options.tolerance = s.tolerance;
   o.threads = threads;
   if (std::string why = o.solver_options.validate(); !why.empty()) throw cli::UsageError(why);
   return o;

@@ -12,6 +12,7 @@
 #include "formulation/fclib.hpp"
 #include "support.hpp"
 
+#include <algorithm>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
@@ -308,6 +309,30 @@ TEST_CASE("biaxial with eps_q_max = 0 compacts only and bench-step --from times 
   CHECK(dumped.kind == FclibKind::local);
   CHECK(dumped.local.contacts() > 0);
   CHECK(dumped.guesses.size() == 1);
+  // --tol replaces the run's own tolerance (1e-4 here, which its steps end just below).
+  const auto converged_errors = [](const std::string& file) {
+    std::ifstream csv_in(file);
+    std::string row;
+    std::getline(csv_in, row);  // header
+    std::vector<double> errors;
+    while (std::getline(csv_in, row)) {
+      std::vector<std::string> fields;
+      std::stringstream cells(row);
+      for (std::string cell; std::getline(cells, cell, ',');) fields.push_back(cell);
+      if (fields.size() == 7 && fields[5] == "1") errors.push_back(std::stod(fields[4]));
+    }
+    return errors;
+  };
+  double worst_own = 0.0;
+  for (double e : converged_errors(csv)) worst_own = std::max(worst_own, e);
+  CHECK(worst_own > 1e-9);
+  const std::string tight_csv = tmp.file("tight.csv");
+  const auto tight = run_command(nscd_binary() + " bench-step --from " + out + " --steps 3 --tol 1e-9 --per-step " + tight_csv);
+  INFO(tight.output);
+  REQUIRE(tight.exit_code == 0);
+  const std::vector<double> tight_errors = converged_errors(tight_csv);
+  CHECK(!tight_errors.empty());
+  for (double e : tight_errors) CHECK(e <= 1e-9);
   // Bad nsgs flags are refused before anything is printed or written.
   const auto bad = run_command(nscd_binary() + " bench-step --from " + out + " --sweep sideways");
   CHECK(bad.exit_code == 2);
