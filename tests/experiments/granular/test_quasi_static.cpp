@@ -4,6 +4,8 @@
 
 #include "contact/snapshot.hpp"
 #include "experiments/granular/analysis.hpp"
+#include "experiments/granular/biaxial.hpp"
+#include "experiments/granular/config.hpp"
 #include "experiments/granular/quasi_static.hpp"
 #include "support.hpp"
 
@@ -201,6 +203,48 @@ TEST_CASE("quasi-static check: a packing settled by the engine balances within t
   for (auto& s : injected) s.wall_ratio[0] *= 1.1;
   CHECK(!judge_quasi_static(injected).walls_mean_ok);
   CHECK(!judge_quasi_static(injected).passed());
+}
+
+TEST_CASE("quasi-static check: the fixed wall's load is the pushed wall's plus the packing's acceleration", "[quasi_static][biaxial]") {
+  // Momentum of the particles along x, step by step in the shear: the top and bottom
+  // walls are frictionless, so P_x changes only by the lateral walls' impulses,
+  // P_x(n + 1) - P_x(n) = (F_left - F_right) h (formulation.md §1). What the fixed left
+  // wall carries beyond the pushed right wall is the packing's acceleration (docs/results/
+  // quasi-static.md), whatever the solver's error in each step.
+  TempDir tmp;
+  const std::string out = tmp.file("packing");
+  const auto r = run_command(nscd_binary() +
+                             " biaxial --preset quick --eta 0.3 --set particles=100,eps_q_max=0 --quiet --no-plots --out " +
+                             out);
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+  const std::string path = out + "/snapshots/compacted.h5";
+  Snapshot snap = read_snapshot(path);
+  Simulation& sim = snap.simulation;
+  Config config = biaxial_preset_config("quick");
+  const BiaxialParameters p = BiaxialParameters::from_config(config);
+  const ShearDrive drive = shear_drive(sim, snap.metadata, path);
+  const BoxWalls walls = box_walls(sim.bodies());
+  const auto momentum_x = [&] {
+    const Bodies& b = sim.bodies();
+    double px = 0.0;
+    for (int k = 0; k < b.size(); ++k)
+      if (b.shape[k] != ShapeKind::wall) px += b.mass[k] * b.vx[k];
+    return px;
+  };
+  double worst = 0.0, swing = 0.0;
+  for (int k = 0; k < 60; ++k) {
+    drive_shear_walls(p, drive, sim);
+    const double before = momentum_x();
+    sim.step();
+    const WallLoads loads = wall_loads(sim.contacts(), sim.options().time_step, walls);
+    const double scale = p.sigma0 * box_inner_faces(sim.bodies()).height() * sim.options().time_step;
+    worst = std::max(worst, std::abs(momentum_x() - before - (loads.left - loads.right) * sim.options().time_step) / scale);
+    swing = std::max(swing, std::abs(loads.left - loads.right) * sim.options().time_step / scale);
+  }
+  INFO("largest |F_left - F_right| / (sigma0 h): " << swing);
+  CHECK(swing > 1e-3);  // the walls do differ: the check below is not 0 = 0
+  CHECK(worst < 1e-9);
 }
 
 TEST_CASE("quasi-static check: unconverged solver steps counted per series row and over the shear", "[quasi_static][biaxial]") {
