@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <utility>
@@ -312,21 +313,59 @@ void Simulation::remember_impulses() {
 // The new contacts take the impulses of the previous contacts of the same key (0 if
 // none). The detector lists contacts by key, so the cursor only moves forward (O(nc));
 // a key out of order restarts it by binary search.
+// A body pair whose points changed features (a side-side pair turning into cap-on-side
+// points as the cores' angle passes the parallel tolerance, a cap sliding off a side)
+// would lose its load: the pair's previous impulse that no point of the same key took
+// is shared evenly among its new points without a key of their own.
 void Simulation::recall_impulses() {
   const int nc = contacts_.size();
   const std::size_t count = previous_.size();
+  const auto first_at_least = [&](std::uint64_t k) {
+    return static_cast<std::size_t>(std::lower_bound(previous_.begin(), previous_.end(), k,
+                                                     [](const KeyedImpulse& e, std::uint64_t x) { return e.key < x; }) -
+                                    previous_.begin());
+  };
   std::size_t cursor = 0;
-  for (int a = 0; a < nc; ++a) {
-    const std::uint64_t key = contacts_.key[a];
-    if (a > 0 && key < contacts_.key[a - 1])
-      cursor = static_cast<std::size_t>(
-          std::lower_bound(previous_.begin(), previous_.end(), key,
-                           [](const KeyedImpulse& e, std::uint64_t k) { return e.key < k; }) -
-          previous_.begin());
-    while (cursor < count && previous_[cursor].key < key) ++cursor;
-    const bool found = cursor < count && previous_[cursor].key == key;
-    contacts_.rn[a] = found ? previous_[cursor].rn : 0.0;
-    contacts_.rt[a] = found ? previous_[cursor].rt : 0.0;
+  for (int a = 0; a < nc;) {
+    // The points of one body pair: contacts a .. end - 1 (keys differ only in the feature).
+    const std::uint64_t pair = contacts_.key[a] >> 16;
+    int end = a + 1;
+    while (end < nc && (contacts_.key[end] >> 16) == pair) ++end;
+    double matched_n = 0.0, matched_t = 0.0;
+    int unmatched = 0;
+    for (int b = a; b < end; ++b) {
+      const std::uint64_t key = contacts_.key[b];
+      if (b > 0 && key < contacts_.key[b - 1]) cursor = first_at_least(key);
+      while (cursor < count && previous_[cursor].key < key) ++cursor;
+      const bool found = cursor < count && previous_[cursor].key == key;
+      if (!found) {
+        contacts_.rn[b] = contacts_.rt[b] = std::numeric_limits<double>::quiet_NaN();  // set below
+        ++unmatched;
+        continue;
+      }
+      contacts_.rn[b] = previous_[cursor].rn;
+      contacts_.rt[b] = previous_[cursor].rt;
+      matched_n += contacts_.rn[b];
+      matched_t += contacts_.rt[b];
+    }
+    if (unmatched == 0) {
+      a = end;
+      continue;
+    }
+    double total_n = 0.0, total_t = 0.0;
+    for (std::size_t e = first_at_least(pair << 16); e < count && (previous_[e].key >> 16) == pair; ++e) {
+      total_n += previous_[e].rn;
+      total_t += previous_[e].rt;
+    }
+    const double rest_n = total_n - matched_n;
+    const double share_n = rest_n > 0.0 ? rest_n / unmatched : 0.0;
+    const double share_t = rest_n > 0.0 ? (total_t - matched_t) / unmatched : 0.0;
+    for (int b = a; b < end; ++b)
+      if (std::isnan(contacts_.rn[b])) {
+        contacts_.rn[b] = share_n;
+        contacts_.rt[b] = share_t;
+      }
+    a = end;
   }
 }
 

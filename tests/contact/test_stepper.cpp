@@ -278,6 +278,42 @@ TEST_CASE("warm start: a static packing re-solves in at most a few iterations", 
   CHECK(report.iterations > 5 * std::max(most, 1));
 }
 
+TEST_CASE("warm start: a pair whose points change features keeps its load", "[stepper]") {
+  // An RCR lying on a floor: parallel to it, a side-side pair (features 8 and 9). Tilted
+  // past the parallel tolerance, the same pair is two cap-on-side points (other keys):
+  // the previous impulse of the pair is their warm start, not zero.
+  Bodies bodies;
+  const double t = 0.002, cap = 0.002, half = 0.006;
+  bodies.add_wall(-0.05, -0.5 * t, 0.05, -0.5 * t, t);
+  const int rcr = bodies.add_rcr(0.0, cap, 0.0, cap, half, 1000.0);
+  StepOptions options;
+  options.detection.alert_distance = 0.2 * cap;
+  options.solver_options.tolerance = 1e-10;
+  Simulation sim(bodies, options);
+  for (int n = 0; n < 50; ++n) sim.step();
+  const auto features = [&] {
+    std::vector<int> f;
+    for (int a = 0; a < sim.contacts().size(); ++a) f.push_back(static_cast<int>(sim.contacts().key[a] & 0xFFFFu));
+    return f;
+  };
+  REQUIRE(features() == std::vector<int>{8, 9});
+  double before = 0.0;
+  for (int a = 0; a < sim.contacts().size(); ++a) before += sim.contacts().rn[a];
+  REQUIRE(before > 0.0);
+  sim.bodies().theta[rcr] = 5.0 * options.detection.parallel_tolerance;
+  sim.step();
+  const std::vector<int> tilted = features();
+  REQUIRE(!tilted.empty());
+  for (int f : tilted) REQUIRE(f < 8);  // cap-on-side points now
+  test::TempDir dir;
+  sim.dump_step(dir.file("step.hdf5"));
+  const FclibFile file = read_fclib(dir.file("step.hdf5"));
+  REQUIRE(file.guesses.size() == 1);
+  double guessed = 0.0;
+  for (int a = 0; a < file.local.contacts(); ++a) guessed += file.guesses[0].r[2 * a];
+  CHECK(guessed == Approx(before).epsilon(1e-12));
+}
+
 TEST_CASE("dump_step writes the step's problem as FCLIB, d = 1 expanded to d = 2 with mu = 0", "[stepper]") {
   const double R = 0.01;
   const bool frictionless = GENERATE(true, false);
