@@ -315,8 +315,8 @@ void Simulation::remember_impulses() {
 // a key out of order restarts it by binary search.
 // A body pair whose points changed features (a side-side pair turning into cap-on-side
 // points as the cores' angle passes the parallel tolerance, a cap sliding off a side)
-// would lose its load: the pair's previous impulse that no point of the same key took
-// is shared evenly among its new points without a key of their own.
+// would lose its load: the impulses of the pair's previous points whose keys are gone
+// are shared evenly among its new points without a key of their own.
 void Simulation::recall_impulses() {
   const int nc = contacts_.size();
   const std::size_t count = previous_.size();
@@ -331,7 +331,6 @@ void Simulation::recall_impulses() {
     const std::uint64_t pair = contacts_.key[a] >> 16;
     int end = a + 1;
     while (end < nc && (contacts_.key[end] >> 16) == pair) ++end;
-    double matched_n = 0.0, matched_t = 0.0;
     int unmatched = 0;
     for (int b = a; b < end; ++b) {
       const std::uint64_t key = contacts_.key[b];
@@ -345,21 +344,23 @@ void Simulation::recall_impulses() {
       }
       contacts_.rn[b] = previous_[cursor].rn;
       contacts_.rt[b] = previous_[cursor].rt;
-      matched_n += contacts_.rn[b];
-      matched_t += contacts_.rt[b];
     }
     if (unmatched == 0) {
       a = end;
       continue;
     }
-    double total_n = 0.0, total_t = 0.0;
+    // The previous points of the pair whose keys no new point has (exact: a structural
+    // test, no difference of sums that round-off could push across zero).
+    double lost_n = 0.0, lost_t = 0.0;
     for (std::size_t e = first_at_least(pair << 16); e < count && (previous_[e].key >> 16) == pair; ++e) {
-      total_n += previous_[e].rn;
-      total_t += previous_[e].rt;
+      bool kept = false;
+      for (int b = a; b < end && !kept; ++b) kept = contacts_.key[b] == previous_[e].key;
+      if (kept) continue;
+      lost_n += previous_[e].rn;
+      lost_t += previous_[e].rt;
     }
-    const double rest_n = total_n - matched_n;
-    const double share_n = rest_n > 0.0 ? rest_n / unmatched : 0.0;
-    const double share_t = rest_n > 0.0 ? (total_t - matched_t) / unmatched : 0.0;
+    const double share_n = lost_n > 0.0 ? lost_n / unmatched : 0.0;
+    const double share_t = lost_n > 0.0 ? lost_t / unmatched : 0.0;
     for (int b = a; b < end; ++b)
       if (std::isnan(contacts_.rn[b])) {
         contacts_.rn[b] = share_n;

@@ -415,17 +415,25 @@ TEST_CASE("W assembled on demand: the same steps as assembling it every step", "
   every_step.assemble_delassus = true;
   StepOptions on_w = every_step;
   on_w.solver_options.nsgs.use_factors = false;
-  Simulation lazy(bodies, options), eager(bodies, every_step), rows(bodies, on_w);
-  for (int n = 0; n < 800; ++n) {
+  Simulation lazy(bodies, options), eager(bodies, every_step);
+  for (int n = 1; n <= 800; ++n) {
     const StepReport a = lazy.step(), b = eager.step();
-    rows.step();
     REQUIRE(a.solver.converged());
     REQUIRE(a.solver.iterations == b.solver.iterations);
+    // Sweeping on W's rows gives the same step to round-off, from the same state (over
+    // many steps of a falling packing round-off grows, as any two roundings of it would).
+    if (n % 100 != 0) continue;
+    const auto resumed = [&](const StepOptions& o) {
+      return Simulation(lazy.bodies(), o, lazy.contacts(), lazy.time(), lazy.step_index(), lazy.history());
+    };
+    Simulation on_factors = resumed(options), on_rows = resumed(on_w);
+    on_factors.step();
+    on_rows.step();
+    INFO("step " << n);
+    CHECK(max_position_difference(on_factors.bodies(), on_rows.bodies()) <= 1e-9 * R);
   }
   // Not reading W changes nothing (bitwise): the iterates never read it.
   CHECK(max_position_difference(lazy.bodies(), eager.bodies()) == 0.0);
-  // Sweeping on W's rows gives the same steps to round-off.
-  CHECK(max_position_difference(lazy.bodies(), rows.bodies()) <= 1e-9 * R);
   // On demand, W is the assembled H^T M^-1 H of the last step.
   const LocalProblem& problem = lazy.local_problem();
   const LocalProblem& reference = eager.local_problem();
