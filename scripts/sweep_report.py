@@ -169,9 +169,12 @@ TREND_TEXT = {"up": "monotone up", "down": "monotone down", "linear_up": "linear
               "plateau": "plateau for η ≤ 0.4", "": ""}
 
 _warnings = []
+_sweep_folder = None  # paths in the report's notes are relative to it
 
 
 def warn(message):
+    if _sweep_folder:
+        message = message.replace(_sweep_folder.rstrip(os.sep) + os.sep, "")
     _warnings.append(message)
     npl.warn(message)
 
@@ -182,6 +185,8 @@ def fnum(v):
 
 # ------------------------------------------------------------------------------ reading
 def find_runs(sweep):
+    global _sweep_folder
+    _sweep_folder = sweep
     runs = []
     for name in sorted(os.listdir(sweep)):
         m = RUN_RE.match(name)
