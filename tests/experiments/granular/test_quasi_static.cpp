@@ -60,6 +60,18 @@ struct BalancedBox {
   }
 };
 
+// The driver's compacted packing of 100 RCRs (eta 0.3, the quick preset; isotropic
+// compaction with friction 0), ready for the shear: its snapshot's path in `tmp`.
+std::string compacted_packing(TempDir& tmp) {
+  const std::string out = tmp.file("packing");
+  const auto r = run_command(nscd_binary() +
+                             " biaxial --preset quick --eta 0.3 --set particles=100,eps_q_max=0 --quiet --no-plots --out " +
+                             out);
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+  return out + "/snapshots/compacted.h5";
+}
+
 }  // namespace
 
 TEST_CASE("quasi-static check: wall loads of a hand-built balanced box by hand", "[quasi_static]") {
@@ -155,13 +167,7 @@ TEST_CASE("quasi-static check: a packing settled by the engine balances within t
   // the compaction holds it (right and top walls pushed by sigma0 times their length, left
   // and bottom fixed) for 100 more steps, each one a sample of the check.
   TempDir tmp;
-  const std::string out = tmp.file("packing");
-  const auto r = run_command(nscd_binary() +
-                             " biaxial --preset quick --eta 0.3 --set particles=100,eps_q_max=0 --quiet --no-plots --out " +
-                             out);
-  INFO(r.output);
-  REQUIRE(r.exit_code == 0);
-  Snapshot snap = read_snapshot(out + "/snapshots/compacted.h5");
+  Snapshot snap = read_snapshot(compacted_packing(tmp));
   REQUIRE(snap.metadata.at("compaction_converged") == "1");
   Simulation& sim = snap.simulation;
   const double sigma0 = 1e3;  // the quick preset's
@@ -208,17 +214,11 @@ TEST_CASE("quasi-static check: a packing settled by the engine balances within t
 TEST_CASE("quasi-static check: the fixed wall's load is the pushed wall's plus the packing's acceleration", "[quasi_static][biaxial]") {
   // Momentum of the particles along x, step by step in the shear: the top and bottom
   // walls are frictionless, so P_x changes only by the lateral walls' impulses,
-  // P_x(n + 1) - P_x(n) = (F_left - F_right) h (formulation.md §1). What the fixed left
+  // P_x(n + 1) - P_x(n) = (F_left - F_right) dt (formulation.md §1). What the fixed left
   // wall carries beyond the pushed right wall is the packing's acceleration (docs/results/
   // quasi-static.md), whatever the solver's error in each step.
   TempDir tmp;
-  const std::string out = tmp.file("packing");
-  const auto r = run_command(nscd_binary() +
-                             " biaxial --preset quick --eta 0.3 --set particles=100,eps_q_max=0 --quiet --no-plots --out " +
-                             out);
-  INFO(r.output);
-  REQUIRE(r.exit_code == 0);
-  const std::string path = out + "/snapshots/compacted.h5";
+  const std::string path = compacted_packing(tmp);
   Snapshot snap = read_snapshot(path);
   Simulation& sim = snap.simulation;
   Config config = biaxial_preset_config("quick");
