@@ -66,11 +66,21 @@ def warn(message):
 
 
 # ---------------------------------------------------------------------------- writing
+def _temporary_beside(path):
+    """A temporary file in path's folder, readable as a file created there would be
+    (mkstemp makes it owner-only; the umask applies, as for open())."""
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".tmp", dir=folder)
+    mask = os.umask(0)
+    os.umask(mask)
+    os.fchmod(fd, 0o666 & ~mask)
+    return fd, tmp
+
+
 def write_png(fig, path):
     """Saves fig as PNG at path atomically (temporary file in the same folder, then
     os.replace) and closes it. Returns path."""
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".tmp", dir=folder)
+    fd, tmp = _temporary_beside(path)
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=DPI, bbox_inches="tight", format="png")
@@ -84,8 +94,7 @@ def write_png(fig, path):
 
 def write_text(path, text):
     """Writes a text file atomically."""
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".tmp", dir=folder)
+    fd, tmp = _temporary_beside(path)
     try:
         with os.fdopen(fd, "w") as f:
             f.write(text)

@@ -219,3 +219,16 @@ def test_sweep_report_says_how_far_each_run_got_and_what_it_cost(tmp_path):
     assert int(steps) > int(shear) > 0
     assert float(rows["eta_0.20_seed_1"][5]) > 0  # s per particle-step
     assert rows["eta_0.40_seed_1"][1] == "started, no checkpoint yet"
+
+
+def test_written_files_are_readable_as_files_opened_there(tmp_path):
+    sys.path.insert(0, os.path.join(ROOT, "scripts"))
+    import nscd_plots
+    old = os.umask(0o022)
+    try:
+        path = nscd_plots.write_text(str(tmp_path / "report.md"), "text\n")
+    finally:
+        os.umask(old)
+    assert open(path).read() == "text\n"
+    assert os.stat(path).st_mode & 0o777 == 0o644
+    assert [p.name for p in tmp_path.iterdir()] == ["report.md"]
