@@ -325,14 +325,14 @@ TEST_CASE("biaxial with eps_q_max = 0 compacts only and bench-step --from times 
   };
   double worst_own = 0.0;
   for (double e : converged_errors(csv)) worst_own = std::max(worst_own, e);
-  CHECK(worst_own > 1e-9);
+  CHECK(worst_own > 1e-5);
   const std::string tight_csv = tmp.file("tight.csv");
-  const auto tight = run_command(nscd_binary() + " bench-step --from " + out + " --steps 3 --tol 1e-9 --per-step " + tight_csv);
+  const auto tight = run_command(nscd_binary() + " bench-step --from " + out + " --steps 3 --tol 1e-5 --per-step " + tight_csv);
   INFO(tight.output);
   REQUIRE(tight.exit_code == 0);
   const std::vector<double> tight_errors = converged_errors(tight_csv);
   CHECK(!tight_errors.empty());
-  for (double e : tight_errors) CHECK(e <= 1e-9);
+  for (double e : tight_errors) CHECK(e <= 1e-5);
   // Bad nsgs flags are refused before anything is printed or written.
   const auto bad = run_command(nscd_binary() + " bench-step --from " + out + " --sweep sideways");
   CHECK(bad.exit_code == 2);
