@@ -29,7 +29,9 @@ inline std::string shared_problem(const std::string& name) { return shared_probl
 #include <array>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <memory>
+#include <sstream>
 
 namespace nscd::test {
 
@@ -56,6 +58,20 @@ inline std::string nscd_binary() { return std::string(NSCD_BINARY_DIR) + "/nscd"
 #ifdef NSCD_SOURCE_DIR
 inline std::string source_dir() { return NSCD_SOURCE_DIR; }
 #endif
+
+// The comma-separated fields of every line of a file (header included; no quoting, as in
+// nscd's CSV files).
+inline std::vector<std::vector<std::string>> read_csv(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<std::vector<std::string>> rows;
+  for (std::string line; std::getline(in, line);) {
+    std::vector<std::string> fields;
+    std::stringstream cells(line);
+    for (std::string field; std::getline(cells, field, ',');) fields.push_back(field);
+    rows.push_back(fields);
+  }
+  return rows;
+}
 
 // A fresh temporary folder, removed at the end of the scope.
 struct TempDir {

@@ -324,7 +324,7 @@ TEST_CASE("a piston pushed by a force onto a disk reaches r_N = F h", "[physics]
   CHECK(std::abs(sim.bodies().y[piston] - bodies.y[piston]) < 1e-12);
 }
 
-TEST_CASE("the positive gap term keeps an overlap; the signed one with theta = 1 removes it in one step",
+TEST_CASE("the positive gap term keeps an overlap - the signed one with theta = 1 removes it in one step",
           "[physics]") {
   const double R = 0.01, t = 0.002, overlap = 1e-4 * R;
   Bodies bodies;

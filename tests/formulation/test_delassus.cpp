@@ -285,7 +285,7 @@ TEST_CASE("general sparse SPD M (tridiagonal): the CHOLMOD path equals the dense
         kTolerance * b.norm());
 }
 
-TEST_CASE("blocks larger than 12 go to CHOLMOD; forcing CHOLMOD agrees with the block path",
+TEST_CASE("blocks larger than 12 go to CHOLMOD - forcing CHOLMOD agrees with the block path",
           "[delassus]") {
   std::mt19937 rng(3);
   SECTION("two dense 15 x 15 blocks") {

@@ -122,7 +122,7 @@ TEST_CASE("fb-newton agrees with nsgs on random frictionless SPD problems", "[fb
   }
 }
 
-TEST_CASE("fb-newton: UMFPACK and KLU give the same solve; options are checked", "[fb-newton]") {
+TEST_CASE("fb-newton: UMFPACK and KLU give the same solve - options are checked", "[fb-newton]") {
   const FclibFile file = read_fclib(test::shared_problem("gfc2d_granularflowonwall_00069_00350.hdf5"));
   SolverOptions options;
   options.tolerance = 1e-10;

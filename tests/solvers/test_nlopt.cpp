@@ -27,7 +27,7 @@ TEST_CASE("nlopt agrees with lemke where the solution is unique (mu = 0, SPD W)"
   }
 }
 
-TEST_CASE("nlopt: frictional SPD problems converge; the error is recomputed", "[nlopt]") {
+TEST_CASE("nlopt: frictional SPD problems converge - the error is recomputed", "[nlopt]") {
   std::mt19937 rng(22);
   for (double mu : {0.1, 0.3, 0.6}) {
     for (int contacts : {2, 10, 40}) {

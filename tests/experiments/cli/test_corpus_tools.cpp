@@ -16,33 +16,15 @@ using namespace nscd;
 using namespace nscd::test;
 namespace fs = std::filesystem;
 
-namespace {
-
-std::vector<std::vector<std::string>> read_csv(const std::string& path) {
-  std::ifstream in(path);
-  std::vector<std::vector<std::string>> rows;
-  std::string line;
-  while (std::getline(in, line)) {
-    std::vector<std::string> fields;
-    std::stringstream s(line);
-    std::string field;
-    while (std::getline(s, field, ',')) fields.push_back(field);
-    rows.push_back(fields);
-  }
-  return rows;
-}
-
-}  // namespace
-
-TEST_CASE("bench-step --dump-form global writes the local dump's problem; --dump-unconverged the capped steps",
+TEST_CASE("bench-step --dump-form global writes the local dump's problem - --dump-unconverged the capped steps",
           "[corpus]") {
   TempDir tmp;
   const std::string run = tmp.file("packing");
-  // The first shear steps of this packing end at the 2000-sweep cap above 1e-4 (1, 3 and 4
-  // of the first 6 with the current nsgs; the CSV says which).
+  // With a 300-sweep cap the first shear steps of this packing end above 1e-4 (1 to 3 of
+  // the first 6 with the current nsgs; the CSV says which).
   const auto r = run_command(nscd_binary() +
-                             " biaxial --preset quick --eta 0.3 --set particles=40,eps_q_max=0 --quiet --no-plots --out " +
-                             run);
+                             " biaxial --preset quick --eta 0.3 --set particles=40,eps_q_max=0,max_iterations=300 --quiet"
+                             " --no-plots --out " + run);
   INFO(r.output);
   REQUIRE(r.exit_code == 0);
 

@@ -380,7 +380,7 @@ TEST_CASE("sliding contacts: |f_t| >= mu f_n (1 - 1e-6)", "[analysis]") {
   CHECK(r.sliding_fraction == Approx(0.5));
 }
 
-TEST_CASE("harmonic contact set: q/p ~ (1/2) sum of anisotropies in both frames; partial quantities add up",
+TEST_CASE("harmonic contact set: q/p ~ (1/2) sum of anisotropies in both frames - partial quantities add up",
           "[analysis]") {
   // Eq. (P_theta) with theta_sigma = pi/2 (vertical compression), phi = theta - pi/2:
   // P ~ 1 + a_c cos 2 phi, l_n = 1 + a_ln cos 2 phi, l_t = -a_lt sin 2 phi,

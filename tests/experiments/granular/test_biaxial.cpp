@@ -311,16 +311,10 @@ TEST_CASE("biaxial with eps_q_max = 0 compacts only and bench-step --from times 
   CHECK(dumped.guesses.size() == 1);
   // --tol replaces the run's own tolerance (1e-4 here, which its steps end just below).
   const auto converged_errors = [](const std::string& file) {
-    std::ifstream csv_in(file);
-    std::string row;
-    std::getline(csv_in, row);  // header
-    std::vector<double> errors;
-    while (std::getline(csv_in, row)) {
-      std::vector<std::string> fields;
-      std::stringstream cells(row);
-      for (std::string cell; std::getline(cells, cell, ',');) fields.push_back(cell);
-      if (fields.size() == 7 && fields[5] == "1") errors.push_back(std::stod(fields[4]));
-    }
+    std::vector<double> errors;  // run,step,contacts,sweeps,error,converged,seconds
+    const auto rows = read_csv(file);
+    for (std::size_t k = 1; k < rows.size(); ++k)
+      if (rows[k].size() == 7 && rows[k][5] == "1") errors.push_back(std::stod(rows[k][4]));
     return errors;
   };
   double worst_own = 0.0;
@@ -465,7 +459,7 @@ TEST_CASE("nscd biaxial --help prints every preset's parameters", "[biaxial][cli
   CHECK_THAT(help.output, Catch::Matchers::Contains("solver tolerance per step (default 0.0001)"));
 }
 
-TEST_CASE("biaxial: the presets remove overlaps by projection; older runs resume by velocity", "[biaxial][resume]") {
+TEST_CASE("biaxial: the presets remove overlaps by projection - older runs resume by velocity", "[biaxial][resume]") {
   for (const auto& preset : biaxial_presets()) CHECK(preset.parameters.overlap_removal == "projection");
   Config written_before;  // a parameters.toml from a build without overlap_removal
   written_before.set("preset", "quick");
