@@ -123,13 +123,23 @@ TEST_CASE("sweep under mpirun: a sweep killed part way resumes to the local pool
   REQUIRE(l.exit_code == 0);
 
   // SIGTERM to mpirun (what Ctrl-C and Slurm's scancel send): mpirun passes it to the
-  // ranks, and the runs die with their rank.
+  // ranks, and the runs die with their rank. The signal goes once a rank has started a run
+  // (the ranks are past MPI_Init): OpenMPI 4.1's mpirun, signalled while it
+  // is still launching the ranks, can wait forever on ranks that have died (its launch
+  // tracker, open-mpi/ompi#9371), which is mpirun's doing, not the sweep's. mpirun must then
+  // exit within 30 s; if it does not, it is killed and the test fails.
   int interrupted = 0;
-  for (double delay : {0.6, 1.2}) {
+  for (double delay : {0.0, 0.4}) {
     std::string shell = "(";
-    shell += mpirun(2) + nscd_binary() + sweep_args(killed);
-    shell += " & pid=$!; sleep " + std::to_string(delay) + "; kill -TERM $pid 2>/dev/null && echo sent; wait $pid)";
+    const std::string out = tmp.file("mpirun.out");
+    shell += mpirun(2) + nscd_binary() + sweep_args(killed) + " > " + out + " 2>&1";
+    shell += " & pid=$!; for i in $(seq 1000); do grep -q 'started eta_' " + out + " && break; sleep 0.02; done;"
+             " sleep " + std::to_string(delay) + "; kill -TERM $pid 2>/dev/null && echo sent;"
+             " for i in $(seq 300); do kill -0 $pid 2>/dev/null || break; sleep 0.1; done;"
+             " if kill -0 $pid 2>/dev/null; then echo mpirun-did-not-exit; kill -KILL $pid; fi; wait $pid; cat " + out + ")";
     const auto k = run_command(shell);
+    INFO(k.output);
+    CHECK(k.output.find("mpirun-did-not-exit") == std::string::npos);
     if (k.output.find("sent") != std::string::npos) ++interrupted;
     // No run of the killed sweep may go on writing into its folder.
     int left = -1;
