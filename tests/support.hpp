@@ -59,6 +59,14 @@ inline std::string nscd_binary() { return std::string(NSCD_BINARY_DIR) + "/nscd"
 inline std::string source_dir() { return NSCD_SOURCE_DIR; }
 #endif
 
+// A file's whole content ("" when it cannot be read).
+inline std::string read_file(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
 // The comma-separated fields of every line of a file (header included; no quoting, as in
 // nscd's CSV files).
 inline std::vector<std::vector<std::string>> read_csv(const std::string& path) {

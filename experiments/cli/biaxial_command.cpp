@@ -40,6 +40,8 @@ const std::vector<cli::OptionSpec>& biaxial_options() {
         {"seed", true, "seed of the deposition and orientations (default " + std::to_string(d.seed) + ")", "S"},
         {"solver", true, "contact solver backend (default " + d.solver + ")", "NAME"},
         {"tol", true, "solver tolerance per step (default " + number(d.tolerance) + ")", "T"},
+        {"packing", true, "shear the compacted packing of an earlier run (its folder) instead of preparing one; "
+                          "the sample's parameters (particles, eta, seed, sizes, density, sigma0) must be its", "RUN"},
         {"config", true, "a parameter file (key = value lines); see parameters.toml of any run", "FILE"},
         {"set", true, "override parameters: key=value[,key=value...]", "K=V,..."},
         {"out", true, "the run's folder (created)", "DIR"},
@@ -115,7 +117,7 @@ std::string summarize_run(const BiaxialParameters& parameters, const std::string
 
 // --summarize: everything from DIR/parameters.toml of a finished run.
 int summarize_command(const cli::Arguments& args, const std::string& out) {
-  for (const char* o : {"preset", "eta", "seed", "solver", "tol", "config", "set", "resume", "dump-step"})
+  for (const char* o : {"preset", "eta", "seed", "solver", "tol", "config", "set", "resume", "dump-step", "packing"})
     if (args.has(o)) throw cli::UsageError(std::string("option --") + o + ": --summarize takes everything from " + out + "/parameters.toml");
   const fs::path params = fs::path(out) / "parameters.toml";
   if (!fs::exists(params)) throw cli::UsageError("option --summarize: " + params.string() + " does not exist");
@@ -147,7 +149,7 @@ BiaxialExtras run_extras(const cli::Arguments& args) {
 Config run_config(const cli::Arguments& args, const std::string& out, bool resume) {
   Config config;
   if (resume) {
-    for (const char* o : {"preset", "eta", "seed", "solver", "tol", "config", "set"})
+    for (const char* o : {"preset", "eta", "seed", "solver", "tol", "config", "set", "packing"})
       if (args.has(o)) throw cli::UsageError(std::string("option --") + o + ": a resumed run takes its parameters from " + out + "/parameters.toml");
     const fs::path params = fs::path(out) / "parameters.toml";
     if (!fs::exists(params)) throw cli::UsageError("option --resume: " + params.string() + " does not exist");
@@ -165,8 +167,12 @@ Config run_config(const cli::Arguments& args, const std::string& out, bool resum
   if (args.has("seed")) config.set("seed", args.text("seed", ""));
   if (args.has("solver")) config.set("solver", args.text("solver", ""));
   if (args.has("tol")) config.set("tolerance", args.text("tol", ""));
+  if (args.has("packing")) config.set("packing", args.text("packing", ""));
   if (args.has("set"))
     for (const auto& kv : args.list("set", "")) config.set_from_argument(kv);
+  // The packing as an absolute path: parameters.toml says which packing, from wherever it is read.
+  if (config.has("packing") && !config.values().at("packing").empty())
+    config.set_text("packing", fs::absolute(config.values().at("packing")).lexically_normal().string());
   return config;
 }
 
@@ -228,6 +234,7 @@ int biaxial_command(int argc, char** argv) {
   Config config = run_config(args, out, resume);
   const BiaxialParameters parameters = BiaxialParameters::from_config(config);
   if (!resume) {
+    if (!parameters.packing.empty()) resolve_packing(parameters);  // before anything is written
     fs::create_directories(out);
     cli::write_text_atomically((fs::path(out) / "parameters.toml").string(), parameters_toml(parameters, config));
   }

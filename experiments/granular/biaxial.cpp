@@ -116,6 +116,7 @@ BiaxialParameters BiaxialParameters::from_config(Config& c) {
   p.snapshot_every = c.real("snapshot_every", p.snapshot_every);
   p.checkpoint_every = c.integer("checkpoint_every", p.checkpoint_every);
   p.xdmf = c.integer("xdmf", p.xdmf);
+  p.packing = c.text("packing", p.packing);
   if (auto unused = c.unused_keys(); !unused.empty()) throw InputError("unknown parameter '" + unused[0] + "'");
   if (std::string why = p.validate(); !why.empty()) throw InputError(why);
   return p;
@@ -269,6 +270,48 @@ StepOptions biaxial_step_options(const BiaxialParameters& p) {
   o.friction.set(0, 1, 0.0);
   o.friction.set(1, 1, 0.0);
   return o;
+}
+
+const char* const kPackingKeys[8] = {"particles", "eta", "seed", "r_min", "r_max_ratio", "density", "sigma0",
+                                     "wall_mass_ratio"};
+
+std::string resolve_packing(const BiaxialParameters& p) {
+  const fs::path given(p.packing);
+  const bool file = given.extension() == ".h5";
+  const fs::path compacted = file ? given : given / "snapshots" / "compacted.h5";
+  const fs::path folder = file ? given.parent_path().parent_path() : given;
+  if (!fs::is_regular_file(compacted))
+    throw InputError("packing: " + compacted.string() +
+                     " does not exist (a run's folder: nscd biaxial with eps_q_max = 0 prepares one)");
+  const fs::path params = folder / "parameters.toml";
+  if (!fs::is_regular_file(params))
+    throw InputError("packing: " + params.string() + " does not exist (the parameters the packing was made with)");
+  Config source;
+  source.read_file(params.string());
+  complete_resumed_config(source);
+  // The sample's keys, compared as the numbers both runs used.
+  const std::map<std::string, double> run_values = {
+      {"particles", p.particles}, {"eta", p.eta}, {"seed", double(p.seed)}, {"r_min", p.r_min},
+      {"r_max_ratio", p.r_max_ratio}, {"density", p.density}, {"sigma0", p.sigma0}, {"wall_mass_ratio", p.wall_mass_ratio}};
+  BiaxialParameters made;
+  try {
+    made = BiaxialParameters::from_config(source);
+  } catch (const InputError& e) {
+    throw InputError("packing: " + params.string() + ": " + e.what());
+  }
+  const std::map<std::string, double> made_values = {
+      {"particles", made.particles}, {"eta", made.eta}, {"seed", double(made.seed)}, {"r_min", made.r_min},
+      {"r_max_ratio", made.r_max_ratio}, {"density", made.density}, {"sigma0", made.sigma0},
+      {"wall_mass_ratio", made.wall_mass_ratio}};
+  for (const char* key : kPackingKeys)
+    if (run_values.at(key) != made_values.at(key)) {
+      std::ostringstream m;
+      m.precision(15);
+      m << "packing: " << folder.string() << " was made with " << key << " = " << made_values.at(key)
+        << ", this run has " << key << " = " << run_values.at(key) << " (the sample's parameters must be the packing's)";
+      throw InputError(m.str());
+    }
+  return compacted.string();
 }
 
 namespace {
@@ -438,8 +481,11 @@ class BiaxialRun {
              const std::function<void(const BiaxialProgress&)>& progress, const BiaxialExtras& extras)
       : p_(p), dir_(folder), checkpoint_(dir_ / "checkpoint.h5"), progress_(progress), extras_(extras) {
     fs::create_directories(dir_ / "snapshots");
+    const bool from_packing = !resume && !p_.packing.empty();
     if (resume)
       open_checkpoint();
+    else if (from_packing)
+      open_packing();
     else
       sim_ = std::make_unique<Simulation>(build_biaxial_scene(p_), biaxial_step_options(p_));
     walls_ = find_walls(sim_->bodies());
@@ -447,6 +493,7 @@ class BiaxialRun {
     m_mean_ = mean_particle_mass(sim_->bodies());
     analysis_options_.friction = p_.mu_particles;
     start_step_ = sim_->step_index();
+    if (from_packing) start_shear_from_packing();
   }
 
   // The remaining stages, in order, from the one the run is in.
@@ -465,6 +512,21 @@ class BiaxialRun {
 
  private:
   void open_checkpoint();
+  // A new run on another run's compacted packing (BiaxialParameters::packing): its state,
+  // then this run's shear settings on it (the straight run's start_shear from there on).
+  void open_packing();
+  void start_shear_from_packing();
+  // The shear's step options: the run's numerics with the shear's friction.
+  StepOptions shear_step_options() const {
+    StepOptions o = biaxial_step_options(p_);
+    o.friction.set(0, 0, p_.mu_particles);
+    o.friction.set(0, 1, p_.mu_walls);
+    return o;
+  }
+  double shear_top_velocity(double h0) const {
+    const double strain_rate = p_.inertia_number / std::sqrt(m_mean_ / p_.sigma0);  // I = epsdot sqrt(m / p)
+    return strain_rate * h0;
+  }
   // Stage compaction: until the packing is at rest under sigma0 (or the step limit).
   void compact();
   void approach_walls();
@@ -531,6 +593,29 @@ void BiaxialRun::open_checkpoint() {
   sim_->set_options(options);
   series_.read((dir_ / "series.csv").string());
   series_.truncate_after(sim_->step_index());
+}
+
+void BiaxialRun::open_packing() {
+  const std::string path = resolve_packing(p_);
+  std::optional<Snapshot> read;
+  if (extras_.guard_read)
+    extras_.guard_read(path, [&] { read.emplace(read_snapshot(path)); });
+  else
+    read.emplace(read_snapshot(path));
+  state_ = from_metadata(read->metadata, path);
+  if (state_.stage != BiaxialStage::shear || state_.next_snapshot != 0)
+    throw InputError("packing: " + path + " is not a compacted packing (a run's snapshots/compacted.h5)");
+  sim_ = std::make_unique<Simulation>(std::move(read->simulation));
+}
+
+// As start_shear, from the packing's state at the end of its compaction: this run's
+// options and v_y (from its inertia number), the packing's box, clock and warm start.
+void BiaxialRun::start_shear_from_packing() {
+  sim_->set_options(shear_step_options());
+  state_.top_velocity = shear_top_velocity(state_.h0);
+  drive_shear_walls(p_, {walls_.right, walls_.top, state_.top_velocity, state_.shear_start_step}, *sim_);
+  write_snapshot_files((dir_ / "snapshots" / "compacted.h5").string());
+  write_checkpoint();
 }
 
 // Approach: the right and top walls move inwards at a constant speed (inertia number
@@ -620,15 +705,11 @@ void BiaxialRun::start_shear() {
   const BoxGeometry b = box();
   state_.h0 = b.height();
   state_.l0 = b.width();
-  const double strain_rate = p_.inertia_number / std::sqrt(m_mean_ / p_.sigma0);  // I = epsdot sqrt(m / p)
-  state_.top_velocity = strain_rate * state_.h0;
+  state_.top_velocity = shear_top_velocity(state_.h0);
   state_.stage = BiaxialStage::shear;
   state_.next_snapshot = 0;
   state_.shear_start_step = sim_->step_index();
-  StepOptions o = sim_->options();
-  o.friction.set(0, 0, p_.mu_particles);
-  o.friction.set(0, 1, p_.mu_walls);
-  sim_->set_options(o);
+  sim_->set_options(shear_step_options());
   sim_->bodies().control[walls_.top][1] = DofControl::velocity;
   drive_shear_walls(p_, {walls_.right, walls_.top, state_.top_velocity, state_.shear_start_step}, *sim_);
   write_snapshot_files((dir_ / "snapshots" / "compacted.h5").string());

@@ -97,6 +97,12 @@ struct BiaxialParameters {
   // 1: an XDMF description beside each snapshot (snapshots/NAME.xdmf and its arrays in
   // snapshots/xdmf/NAME.h5, experiments/granular/xdmf.hpp) for ParaView; 0: none.
   int xdmf = 1;
+  // The packing: "" prepares one (deposition, compaction); else an earlier run's folder
+  // (or its snapshots/compacted.h5), whose compacted packing this run shears with its own
+  // shear and numerical settings (inertia_number, mu_*, time_step, theta, solver,
+  // tolerance, ...): one packing, several shear tests. The sample's parameters (kPackingKeys)
+  // must be the ones the packing was made with; the compaction_* parameters are then unused.
+  std::string packing;
 
   // Preset defaults, then the config's values (which are all read, recorded and
   // checked: an unknown key is an error). Throws InputError.
@@ -126,6 +132,14 @@ Config biaxial_preset_config(const std::string& name);
 // wrote it did not store, at the values that build used (overlap_removal = velocity for
 // runs written before the option existed), so that a resumed run goes on as it began.
 void complete_resumed_config(Config& config);
+
+// The parameters that make a packing (the sample): a run that shears another run's
+// packing (BiaxialParameters::packing) must have these values.
+extern const char* const kPackingKeys[8];
+// The compacted packing `parameters.packing` names (RUN/snapshots/compacted.h5, or the
+// .h5 file itself), after checking that it exists and that its run's parameters.toml has
+// this run's kPackingKeys. Throws InputError naming the packing.
+std::string resolve_packing(const BiaxialParameters& parameters);
 
 struct Bodies;
 struct StepOptions;

@@ -18,6 +18,11 @@ class Config {
   // "key=value" from the command line.
   void set_from_argument(const std::string& assignment);
   void set(const std::string& key, const std::string& value) { values_[key] = value; }
+  // A value written quoted by to_toml (a path may hold '#' or spaces).
+  void set_text(const std::string& key, const std::string& value) {
+    values_[key] = value;
+    is_string_[key] = true;
+  }
 
   bool has(const std::string& key) const { return values_.count(key) > 0; }
   const std::map<std::string, std::string>& values() const { return values_; }

@@ -38,13 +38,6 @@ std::string mpirun(int ranks) {
   return m + " ";
 }
 
-std::string read_file(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 // Processes (other than this one) whose command line mentions `text`.
 int processes_mentioning(const std::string& text) {
   int count = 0;

@@ -200,6 +200,60 @@ TEST_CASE("biaxial: a run killed at random moments resumes to the same final sta
   CHECK(t1.str() == t2.str());
 }
 
+TEST_CASE("biaxial --packing shears another run's compacted packing: the straight run's shear, bit for bit", "[biaxial]") {
+  TempDir tmp;
+  const std::string compacted = tmp.file("compacted"), straight = tmp.file("straight"), sheared = tmp.file("sheared");
+  const std::string sample = " --preset quick --eta 0.3 --set particles=40,checkpoint_every=50,series_every=10";
+  REQUIRE(run_command(nscd_binary() + " biaxial" + sample + ",eps_q_max=0 --quiet --no-plots --out " + compacted).exit_code ==
+          0);
+  REQUIRE(run_command(tiny_args(0.3, straight)).exit_code == 0);
+  const auto r = run_command(nscd_binary() + " biaxial" + sample + ",eps_q_max=0.02 --packing " + compacted +
+                             " --quiet --no-plots --out " + sheared);
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+  // Same packing, same settings: the same shear as the run that compacted it itself.
+  CHECK(read_file(straight + "/series.csv") == read_file(sheared + "/series.csv"));
+  CHECK(read_file(straight + "/summary.toml") == read_file(sheared + "/summary.toml"));
+  CHECK_THAT(read_file(sheared + "/parameters.toml"), Catch::Matchers::Contains("packing = \"" + compacted));
+
+  // Other shear settings on it: the shear starts from the packing's positions, at the new
+  // rate, and its first series row differs from the straight run's.
+  const std::string slower = tmp.file("slower");
+  const auto s = run_command(nscd_binary() + " biaxial" + sample + ",eps_q_max=0.005,inertia_number=1e-4,time_step=4e-4 --packing " +
+                             compacted + "/snapshots/compacted.h5 --quiet --no-plots --out " + slower);
+  INFO(s.output);
+  REQUIRE(s.exit_code == 0);
+  const Snapshot source = read_snapshot(compacted + "/snapshots/compacted.h5");
+  const Snapshot start = read_snapshot(slower + "/snapshots/compacted.h5");
+  const Bodies& a = source.simulation.bodies();
+  const Bodies& b = start.simulation.bodies();
+  REQUIRE(a.size() == b.size());
+  bool same_positions = true;
+  for (int k = 0; k < a.size(); ++k) same_positions = same_positions && a.x[k] == b.x[k] && a.y[k] == b.y[k] && a.theta[k] == b.theta[k];
+  CHECK(same_positions);
+  CHECK(start.simulation.options().time_step == 4e-4);
+  const double quick_inertia = find_biaxial_preset("quick")->parameters.inertia_number;  // v_y is proportional to I
+  CHECK(std::stod(start.metadata.at("top_velocity")) ==
+        Approx(std::stod(source.metadata.at("top_velocity")) * 1e-4 / quick_inertia).epsilon(1e-12));
+
+  // A packing made with another sample is refused before anything is written.
+  for (const std::string& bad : {std::string(" --preset quick --eta 0.4 --set particles=40"),
+                                 std::string(" --preset quick --eta 0.3 --set particles=41"),
+                                 std::string(" --preset quick --eta 0.3 --set particles=40,sigma0=2000")}) {
+    INFO(bad);
+    const std::string out = tmp.file("refused");
+    const auto x = run_command(nscd_binary() + " biaxial" + bad + " --packing " + compacted + " --out " + out);
+    CHECK(x.exit_code == 2);
+    CHECK_THAT(x.output, Catch::Matchers::Contains("packing: " + compacted + " was made with"));
+    CHECK(std::count(x.output.begin(), x.output.end(), '\n') == 1);
+    CHECK(!fs::exists(out));
+  }
+  const auto missing = run_command(nscd_binary() + " biaxial" + sample + " --packing " + tmp.file("none") + " --out " + tmp.file("m"));
+  CHECK(missing.exit_code == 2);
+  CHECK_THAT(missing.output, Catch::Matchers::Contains("compacted.h5 does not exist"));
+  CHECK(!fs::exists(tmp.file("m")));
+}
+
 TEST_CASE("biaxial CLI: bad input is one line, exit code 2, nothing written", "[biaxial][cli]") {
   TempDir tmp;
   const std::vector<std::pair<std::string, std::string>> cases = {

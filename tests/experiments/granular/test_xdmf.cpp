@@ -36,13 +36,6 @@ std::vector<float> read_floats(const std::string& file, const std::string& datas
   return out;
 }
 
-std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 bool have_h5py() { return run_command("/usr/bin/python3 -c 'import h5py, numpy'").exit_code == 0; }
 
 std::string checker() { return "/usr/bin/python3 " + source_dir() + "/scripts/check_xdmf.py "; }
@@ -114,7 +107,7 @@ TEST_CASE("xdmf: the arrays of a small scene by hand", "[xdmf]") {
   CHECK(std::vector<float>(ends.begin(), ends.begin() + 6) == std::vector<float>{0.0f, 0.1f, 0.0f, 0.0f, 0.0f, 0.0f});
   CHECK(std::vector<float>(ends.begin() + 6, ends.begin() + 12) ==
         std::vector<float>{0.0f, 0.3f, 0.0f, 0.0f, 0.1f, 0.0f});
-  const std::string xml = read_text(paths.xml);
+  const std::string xml = read_file(paths.xml);
   CHECK_THAT(xml, Catch::Matchers::Contains("<Time Value=\"1.25\"/>"));
   CHECK_THAT(xml, Catch::Matchers::Contains("xdmf/state.h5:/contacts/normal_force"));
 
