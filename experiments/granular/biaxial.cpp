@@ -36,16 +36,31 @@ const std::vector<BiaxialPreset>& biaxial_presets() {
     // A 4x slower shear than the protocol's bound I = 1e-3 at 400 particles: the residual
     // state passes the quasi-static check on the walls' interval means in 24 of 24 runs
     // (3 seeds x 8 eta; 3 of 24 at 1e-3), every step converges (8 unconverged before),
-    // E_kin / (p V) falls 16x (docs/results/quasi-static.md). small and paper keep 1e-3:
-    // at 2000 particles the slower shear did not pass the check and costs 4x the steps.
+    // E_kin / (p V) falls 16x (docs/results/quasi-static.md).
     quick.inertia_number = 2.5e-4;
     small.preset = "small";
     small.particles = 2000;
     small.eps_q_max = 0.4;
+    // At 2000 particles the fixed wall's swing is a mode of the packing at the grains'
+    // inertial time, fed by the shear's rearrangements and by each step's residual: an 8x
+    // slower shear than 1e-3 and a 3e-5 tolerance bring the walls' interval means within
+    // the check at every eta measured (seed 1: left wall std 0.06-0.09 against 0.21-0.37 at
+    // 1e-3 with tol 1e-4), for about 5.5 times the steps and 7-11 times the time per run
+    // (docs/results/quasi-static.md). The top wall reaches v_y over 20 steps, about the
+    // inertial time sqrt(m / p) (22 steps), so that the first shear steps are not a shock
+    // through the rigid packing: they then converge (1-2 end at the 20000-sweep cap without it).
+    small.inertia_number = 1.25e-4;
+    small.tolerance = 3e-5;
+    small.shear_ramp_steps = 20;
     BiaxialParameters paper = small;
     paper.preset = "paper";
     paper.particles = 13000;
     paper.anderson_memory = 0;  // plain sweeps are faster at this size (BiaxialParameters)
+    // The paper's own bound I = 1e-3 and the engine's 1e-4: at 13000 particles the swing at
+    // I = 1e-3 is 2.6 times that at 2000, and the small preset's settings would take days
+    // per run on one core (docs/results/sweep-paper/README.md). It keeps small's 20-step ramp.
+    paper.inertia_number = 1e-3;
+    paper.tolerance = 1e-4;
     return std::vector<BiaxialPreset>{{quick.preset, "a few minutes on one core", quick},
                                       {small.preset, "five times the particles, to the paper's strain", small},
                                       {paper.preset, "the paper's sample size (hours)", paper}};
