@@ -47,9 +47,10 @@ const std::vector<BiaxialPreset>& biaxial_presets() {
     // the check at 7 of the 8 eta of seed 1 (left wall std 0.06-0.09; eta 0.6: 0.104, a
     // burst near eps_q 0.36), against 0 of 24 runs at 1e-3 with tol 1e-4 (0.21-0.37) and 2
     // of 8 at I = 2.5e-4, for about 5.5 times the steps and 7-11 times the time per run
-    // (docs/results/quasi-static.md). No setting measured passes at every eta. The top wall reaches v_y over 20 steps, about the
-    // inertial time sqrt(m / p) (22 steps), so that the first shear steps are not a shock
-    // through the rigid packing: they then converge (1-2 end at the 20000-sweep cap without it).
+    // (docs/results/quasi-static.md). No setting measured passes at every eta. The top
+    // wall reaches v_y over 20 steps, about the inertial time sqrt(m / p) (22 steps), so
+    // that the first shear steps are not a shock through the rigid packing: they then
+    // converge (the first step ended at the 20000-sweep cap in 6 of 8 runs without it).
     small.inertia_number = 1.25e-4;
     small.tolerance = 3e-5;
     small.shear_ramp_steps = 20;
@@ -296,6 +297,8 @@ std::string resolve_packing(const BiaxialParameters& p) {
   const bool file = given.extension() == ".h5";
   const fs::path compacted = file ? given : given / "snapshots" / "compacted.h5";
   const fs::path folder = file ? given.parent_path().parent_path() : given;
+  if (file && given.filename() != "compacted.h5")
+    throw InputError("packing: " + given.string() + " is not a run's snapshots/compacted.h5 (give the run's folder)");
   if (!fs::is_regular_file(compacted))
     throw InputError("packing: " + compacted.string() +
                      " does not exist (a run's folder: nscd biaxial with eps_q_max = 0 prepares one)");
@@ -306,19 +309,19 @@ std::string resolve_packing(const BiaxialParameters& p) {
   source.read_file(params.string());
   complete_resumed_config(source);
   // The sample's keys, compared as the numbers both runs used.
-  const std::map<std::string, double> run_values = {
-      {"particles", p.particles}, {"eta", p.eta}, {"seed", double(p.seed)}, {"r_min", p.r_min},
-      {"r_max_ratio", p.r_max_ratio}, {"density", p.density}, {"sigma0", p.sigma0}, {"wall_mass_ratio", p.wall_mass_ratio}};
+  auto sample = [](const BiaxialParameters& q) {
+    return std::map<std::string, double>{{"particles", q.particles}, {"eta", q.eta}, {"seed", double(q.seed)},
+                                         {"r_min", q.r_min}, {"r_max_ratio", q.r_max_ratio}, {"density", q.density},
+                                         {"sigma0", q.sigma0}, {"wall_mass_ratio", q.wall_mass_ratio}};
+  };
+  const std::map<std::string, double> run_values = sample(p);
   BiaxialParameters made;
   try {
     made = BiaxialParameters::from_config(source);
   } catch (const InputError& e) {
     throw InputError("packing: " + params.string() + ": " + e.what());
   }
-  const std::map<std::string, double> made_values = {
-      {"particles", made.particles}, {"eta", made.eta}, {"seed", double(made.seed)}, {"r_min", made.r_min},
-      {"r_max_ratio", made.r_max_ratio}, {"density", made.density}, {"sigma0", made.sigma0},
-      {"wall_mass_ratio", made.wall_mass_ratio}};
+  const std::map<std::string, double> made_values = sample(made);
   for (const char* key : kPackingKeys)
     if (run_values.at(key) != made_values.at(key)) {
       std::ostringstream m;

@@ -248,6 +248,11 @@ TEST_CASE("biaxial --packing shears another run's compacted packing: the straigh
     CHECK(std::count(x.output.begin(), x.output.end(), '\n') == 1);
     CHECK(!fs::exists(out));
   }
+  const auto checkpoint = run_command(nscd_binary() + " biaxial" + sample + " --packing " + compacted +
+                                      "/checkpoint.h5 --out " + tmp.file("c"));
+  CHECK(checkpoint.exit_code == 2);
+  CHECK_THAT(checkpoint.output, Catch::Matchers::Contains("is not a run's snapshots/compacted.h5"));
+  CHECK(!fs::exists(tmp.file("c")));
   const auto missing = run_command(nscd_binary() + " biaxial" + sample + " --packing " + tmp.file("none") + " --out " + tmp.file("m"));
   CHECK(missing.exit_code == 2);
   CHECK_THAT(missing.output, Catch::Matchers::Contains("compacted.h5 does not exist"));
