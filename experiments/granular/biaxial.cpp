@@ -34,8 +34,9 @@ const std::vector<BiaxialPreset>& biaxial_presets() {
     BiaxialParameters quick;  // the in-class defaults, but for the shear rate
     BiaxialParameters small = quick;
     // A 4x slower shear than the protocol's bound I = 1e-3 at 400 particles: the residual
-    // state passes the quasi-static check on the walls' interval means in 24 of 24 runs
-    // (3 seeds x 8 eta; 3 of 24 at 1e-3), every step converges (8 unconverged before),
+    // state passes the quasi-static check on the walls' interval means in 22 of 24 runs
+    // (3 seeds x 8 eta; the other two miss the contact-stress bound; 3 of 24 at 1e-3),
+    // every step converges (8 unconverged before),
     // E_kin / (p V) falls 16x (docs/results/quasi-static.md).
     quick.inertia_number = 2.5e-4;
     small.preset = "small";
