@@ -216,8 +216,8 @@ TEST_CASE("biaxial --packing shears another run's compacted packing: the straigh
   CHECK(read_file(straight + "/summary.toml") == read_file(sheared + "/summary.toml"));
   CHECK_THAT(read_file(sheared + "/parameters.toml"), Catch::Matchers::Contains("packing = \"" + compacted));
 
-  // Other shear settings on it: the shear starts from the packing's positions, at the new
-  // rate, and its first series row differs from the straight run's.
+  // Other shear settings on it: the shear starts from the packing's positions, with this
+  // run's time step and the top wall's speed of its inertia number.
   const std::string slower = tmp.file("slower");
   const auto s = run_command(nscd_binary() + " biaxial" + sample + ",eps_q_max=0.005,inertia_number=1e-4,time_step=4e-4 --packing " +
                              compacted + "/snapshots/compacted.h5 --quiet --no-plots --out " + slower);
