@@ -532,6 +532,15 @@ class BiaxialRun {
 
  private:
   void open_checkpoint();
+  // A snapshot read through BiaxialExtras::guard_read when the caller gives one.
+  Snapshot read_guarded(const std::string& path) const {
+    std::optional<Snapshot> read;
+    if (extras_.guard_read)
+      extras_.guard_read(path, [&] { read.emplace(read_snapshot(path)); });
+    else
+      read.emplace(read_snapshot(path));
+    return std::move(*read);
+  }
   // A new run on another run's compacted packing (BiaxialParameters::packing): its state,
   // then this run's shear settings on it (the straight run's start_shear from there on).
   void open_packing();
@@ -600,12 +609,7 @@ class BiaxialRun {
 };
 
 void BiaxialRun::open_checkpoint() {
-  std::optional<Snapshot> read;
-  if (extras_.guard_read)
-    extras_.guard_read(checkpoint_.string(), [&] { read.emplace(read_snapshot(checkpoint_.string())); });
-  else
-    read.emplace(read_snapshot(checkpoint_.string()));
-  Snapshot& snap = *read;
+  Snapshot snap = read_guarded(checkpoint_.string());
   state_ = from_metadata(snap.metadata, checkpoint_.string());
   sim_ = std::make_unique<Simulation>(std::move(snap.simulation));
   StepOptions options = sim_->options();  // threads are not in a checkpoint: this run's
@@ -617,15 +621,11 @@ void BiaxialRun::open_checkpoint() {
 
 void BiaxialRun::open_packing() {
   const std::string path = resolve_packing(p_);
-  std::optional<Snapshot> read;
-  if (extras_.guard_read)
-    extras_.guard_read(path, [&] { read.emplace(read_snapshot(path)); });
-  else
-    read.emplace(read_snapshot(path));
-  state_ = from_metadata(read->metadata, path);
+  Snapshot read = read_guarded(path);
+  state_ = from_metadata(read.metadata, path);
   if (state_.stage != BiaxialStage::shear || state_.next_snapshot != 0)
     throw InputError("packing: " + path + " is not a compacted packing (a run's snapshots/compacted.h5)");
-  sim_ = std::make_unique<Simulation>(std::move(read->simulation));
+  sim_ = std::make_unique<Simulation>(std::move(read.simulation));
 }
 
 // As start_shear, from the packing's state at the end of its compaction: this run's
