@@ -26,7 +26,13 @@ set(NSCD_INSTALL_DATADIR ${CMAKE_INSTALL_DATADIR}/nscd)  # nlopt_anchor.cpp (sol
 # for the library too, make aligned 32-byte loads on 16-byte-aligned data). Fixed here:
 # heap blocks are always 64-byte aligned by Eigen's own allocator (enough for every
 # instruction set), fixed-size members 16-byte aligned (the same struct layouts).
-set(NSCD_EIGEN_ALIGN_DEFINITIONS EIGEN_MAX_ALIGN_BYTES=64 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
+# Eigen's own OpenMP parallelism is off as well (EIGEN_DONT_PARALLELIZE): compiled with
+# -fopenmp, Eigen runs products such as H^T v (a row-major sparse times a vector) on
+# omp_get_max_threads() threads, every core of the machine whatever the threads of
+# SolverOptions / StepOptions say, and libgomp's workers then spin between those
+# products: a one-thread step took 1.36 cores. nscd's threads are its own parallel
+# loops, sized by the options.
+set(NSCD_EIGEN_ALIGN_DEFINITIONS EIGEN_MAX_ALIGN_BYTES=64 EIGEN_MAX_STATIC_ALIGN_BYTES=16 EIGEN_DONT_PARALLELIZE)
 
 configure_file(${PROJECT_SOURCE_DIR}/include/nscd/version.hpp.in
                ${NSCD_GENERATED_INCLUDE_DIR}/nscd/version.hpp @ONLY)

@@ -566,8 +566,14 @@ class BiaxialRun {
   void start_shear();
   // Stage shear: until eps_q_max, sampling the series and writing the snapshots.
   void shear();
-  void sample_series(const StepReport& r, const BoxGeometry& b, const Strains& e, const Clock::time_point& shear_start,
-                     long long shear_first_step);
+  // Where this process's shear began (a resumed run: at the checkpoint), for the rates of
+  // the progress line.
+  struct ProgressOrigin {
+    Clock::time_point time;
+    long long step = 0;
+    double eps_q = 0.0;
+  };
+  void sample_series(const StepReport& r, const BoxGeometry& b, const Strains& e, const ProgressOrigin& origin);
   void write_due_snapshots(double eps_q);
 
   BoxGeometry box() const { return box_inner_faces(sim_->bodies()); }
@@ -738,7 +744,7 @@ void BiaxialRun::start_shear() {
 
 // One row of series.csv (kSeriesHeader), and a progress report every 2 s.
 void BiaxialRun::sample_series(const StepReport& r, const BoxGeometry& b, const Strains& e,
-                               const Clock::time_point& shear_start, long long shear_first_step) {
+                               const ProgressOrigin& origin) {
   const PackingAnalysis a = analyze_packing(sim_->bodies(), sim_->contacts(), p_.time_step, b, analysis_options_);
   double penetration = 0.0;
   for (double g : sim_->contacts().gap) penetration = std::max(penetration, -g);
@@ -770,10 +776,11 @@ void BiaxialRun::sample_series(const StepReport& r, const BoxGeometry& b, const 
   pr.q_over_p = a.q_over_p;
   pr.solid_fraction = a.solid_fraction;
   pr.inertia_number = inertia;
-  const double elapsed = std::chrono::duration<double>(now - shear_start).count();
-  const double steps = double(sim_->step_index() - shear_first_step);
+  const double elapsed = std::chrono::duration<double>(now - origin.time).count();
+  const double steps = double(sim_->step_index() - origin.step);
+  const double strain_done = e.eps_q - origin.eps_q;  // by this process (not what a resumed run inherited)
   pr.steps_per_second = elapsed > 0 ? steps / elapsed : 0.0;
-  pr.eta_seconds = e.eps_q > 0 && elapsed > 0 ? elapsed * (p_.eps_q_max - e.eps_q) / std::max(e.eps_q - 0.0, 1e-12) : 0.0;
+  pr.eta_seconds = strain_done > 0 && elapsed > 0 ? elapsed * (p_.eps_q_max - e.eps_q) / strain_done : 0.0;
   report_progress(pr);
 }
 
@@ -790,9 +797,8 @@ void BiaxialRun::write_due_snapshots(double eps_q) {
 
 void BiaxialRun::shear() {
   const BoxGeometry box0{0.0, state_.l0, 0.0, state_.h0};
-  const auto shear_start = Clock::now();
-  const long long shear_first_step = sim_->step_index();
   double eps_q = strains(box(), box0).eps_q;
+  const ProgressOrigin origin{Clock::now(), sim_->step_index(), eps_q};
   const ShearDrive drive{walls_.right, walls_.top, state_.top_velocity, state_.shear_start_step};
   // Unconverged steps of the shear and since the last series row, from the step history
   // (entry k is step k + 1), so that a resumed run counts what the straight one does.
@@ -813,7 +819,7 @@ void BiaxialRun::shear() {
     const Strains e = strains(b, box0);
     eps_q = e.eps_q;
     if (sim_->step_index() % p_.series_every == 0 || eps_q >= p_.eps_q_max)
-      sample_series(r, b, e, shear_start, shear_first_step);
+      sample_series(r, b, e, origin);
     write_due_snapshots(eps_q);
     if (sim_->step_index() % p_.checkpoint_every == 0) write_checkpoint();
   }
