@@ -136,6 +136,9 @@ std::string StepOptions::validate() const {
     msg << "threads must be >= 0 (0: OMP_NUM_THREADS if set, else 1; got " << threads << ")";
   else if (fallback_max_iterations < 1)
     msg << "fallback_max_iterations must be >= 1 (got " << fallback_max_iterations << ")";
+  else if (fallback_after < 0)
+    msg << "fallback_after must be >= 0 iterations (0: the fallback only at solver_options.max_iterations; got "
+        << fallback_after << ")";
   else if (const std::string s = solver_options.validate(); !s.empty())
     msg << "solver_options: " << s;
   else if (const std::string f = friction.validate(); !f.empty())
@@ -144,7 +147,7 @@ std::string StepOptions::validate() const {
 }
 
 void StepHistory::append(const StepReport& report) {
-  iterations.push_back(report.solver.iterations);
+  iterations.push_back(report.iterations());
   error.push_back(report.solver.error);
   seconds.push_back(report.seconds());
   solve_seconds.push_back(report.solve_seconds);
@@ -238,27 +241,62 @@ void Simulation::set_options(const StepOptions& options) {
 }
 
 // The hybrid policy (StepOptions::fallback_solver): the second backend from the first
-// one's iterate when that one stopped above the tolerance; the lower error wins.
-void Simulation::run_fallback(StepReport& report, int d, int nc) {
+// one's iterate (solution_) when that one stopped above the tolerance; the lower error
+// wins. Returns false when the fallback did not run (none, or it does not take the problem).
+bool Simulation::run_fallback(StepReport& report, int d, int nc) {
   if (fallback_ == nullptr || report.solver.converged() || report.solver.status == SolverStatus::invalid_input ||
       !unsupported_reason(*fallback_entry_, d, nc).empty())
-    return;
+    return false;
   // Factors only (W not assembled): a backend that needs W gets it assembled here.
   if (problem_.W.size() == 0 && !fallback_entry_->uses_factors) local_problem();
   const bool usable = solution_.r.size() == d * nc && solution_.r.allFinite();
   // From the first backend's iterate (the step's own warm start stays for dump_step).
   const SolverReport second = usable ? fallback_->solve(problem_, fallback_options_, solution_.r, fallback_solution_)
                                      : fallback_->solve(problem_, fallback_options_, fallback_solution_);
+  if (!report.fallback) report.first_error = report.solver.error;
   report.fallback = true;
-  report.first_error = report.solver.error;
+  report.fallback_iterations += second.iterations;
   if (fallback_solution_.r.size() == d * nc && fallback_solution_.r.allFinite() &&
       (!usable || second.error < report.solver.error)) {
     std::swap(solution_, fallback_solution_);
-    const int first_iterations = report.solver.iterations;
     report.solver = second;
-    report.solver.message += " (fallback after " + std::to_string(first_iterations) + " iterations of " +
+    report.solver.message += " (fallback after " + std::to_string(report.first_iterations) + " iterations of " +
                              entry_->name + ")";
   }
+  return true;
+}
+
+// The step's solve. `solver` first; where it ends above the tolerance, the fallback. With
+// StepOptions::fallback_after, `solver` hands over after that many iterations, and when
+// the fallback leaves the step above the tolerance too, `solver` goes on from the better
+// iterate for the rest of its cap, and the fallback has a last try from where it ends.
+void Simulation::solve_step(StepReport& report, int d, int nc) {
+  const int cap = solve_options_.max_iterations;
+  const bool early = fallback_ != nullptr && options_.fallback_after > 0 && options_.fallback_after < cap;
+  first_options_.max_iterations = early ? options_.fallback_after : cap;
+  report.solver = solver_->solve(problem_, first_options_, warm_start_, solution_);
+  report.first_iterations = report.solver.iterations;
+  const bool at_cap = report.solver.status == SolverStatus::max_iterations;  // not a time limit, not a failure
+  const bool handed_over = run_fallback(report, d, nc);
+  if (!early || !at_cap || report.solver.converged() || solution_.r.size() != d * nc || !solution_.r.allFinite())
+    return;
+  // `solver` goes on from the better iterate (solution_: its own or the fallback's).
+  first_options_.max_iterations = cap - options_.fallback_after;
+  continue_start_ = solution_.r;
+  const SolverReport rest = solver_->solve(problem_, first_options_, continue_start_, fallback_solution_);
+  report.first_iterations += rest.iterations;
+  if (fallback_solution_.r.size() == d * nc && fallback_solution_.r.allFinite() && rest.error <= report.solver.error) {
+    std::swap(solution_, fallback_solution_);
+    report.solver = rest;
+    if (handed_over)
+      report.solver.message += " (" + entry_->name + " again after the fallback, " +
+                               std::to_string(report.first_iterations) + " iterations of it in all)";
+  }
+  if (!handed_over) {  // one backend only: one report, its iterations in all
+    report.solver.iterations = report.first_iterations;
+    return;
+  }
+  run_fallback(report, d, nc);  // a last try from where `solver` ended
 }
 
 void Simulation::choose_solver() {
@@ -270,6 +308,7 @@ void Simulation::choose_solver() {
   solve_options_.threads = options_.threads;
   fallback_options_ = solve_options_;
   fallback_options_.max_iterations = options_.fallback_max_iterations;
+  first_options_ = solve_options_;
 }
 
 StepReport Simulation::step() {
@@ -693,8 +732,7 @@ StepReport Simulation::advance() {
         warm_start_[d * a] = contacts_.rn[a];
         if (d == 2) warm_start_[d * a + 1] = contacts_.rt[a];
       }
-      report.solver = solver_->solve(problem_, solve_options_, warm_start_, solution_);
-      run_fallback(report, d, nc);
+      solve_step(report, d, nc);
       // A backend that refused the problem leaves no iterate; a non-finite one is no use.
       if (report.solver.status == SolverStatus::invalid_input || solution_.r.size() != d * nc ||
           !solution_.r.allFinite()) {

@@ -120,6 +120,14 @@ struct StepOptions {
   // iterate has the lower error (StepReport::fallback says it ran). Empty: none.
   std::string fallback_solver;
   int fallback_max_iterations = 200;              // the fallback's cap (for ipm: Newton steps), >= 1
+  // With a fallback: the iterations `solver` gets before it hands over (0: all of
+  // solver_options.max_iterations). A step `solver` has not finished by then goes to the
+  // fallback; when that one ends above the tolerance too, `solver` goes on from the better
+  // of the two iterates for the rest of max_iterations, and the fallback has a last try
+  // from where it ends. nsgs that has not converged in a
+  // few hundred sweeps of a warm-started shear step is mostly cycling a few contacts just
+  // above the tolerance, which a few pg iterations end (docs/engine.md, hybrid policy).
+  int fallback_after = 0;                         // iterations of `solver`, >= 0
   FrictionTable friction;
   bool shortcuts = true;                          // take the scene's shortcuts (see the file comment)
   // W = H^T M^-1 H is assembled every step for a backend that reads it. A backend that
@@ -146,7 +154,9 @@ struct StepReport {
   SolverReport solver;       // status, iterations, error, seconds of the backend (of the fallback
                              // when it ran and did better)
   bool fallback = false;     // StepOptions::fallback_solver ran on this step
-  double first_error = 0.0;  // err of the first backend when the fallback ran
+  double first_error = 0.0;  // err of the first backend when the fallback ran (at the handover)
+  int first_iterations = 0;      // iterations of the first backend, in all
+  int fallback_iterations = 0;   // iterations of the fallback, in all (0 when it did not run)
   double detection_seconds = 0.0;
   double assembly_seconds = 0.0;   // H, free velocities, q, W
   double solve_seconds = 0.0;      // the backend and the warm start
@@ -157,6 +167,8 @@ struct StepReport {
   SolverStatus projection_status = SolverStatus::converged;
 
   double seconds() const { return detection_seconds + assembly_seconds + solve_seconds + update_seconds; }
+  // Iterations of the step's backends together (solver.iterations without a fallback).
+  int iterations() const { return fallback ? first_iterations + fallback_iterations : solver.iterations; }
 };
 
 // What is kept of every step done so far (one entry per step), as flat arrays.
@@ -246,7 +258,8 @@ class Simulation {
 
  private:
   void choose_solver();
-  void run_fallback(StepReport& report, int d, int nc);
+  bool run_fallback(StepReport& report, int d, int nc);
+  void solve_step(StepReport& report, int d, int nc);
   StepReport advance();
   void select_unknowns(bool drop_rotations);
   void compute_free_velocity();
@@ -298,6 +311,8 @@ class Simulation {
   Solution solution_;
   SolverOptions solve_options_;        // options_.solver_options with the step's threads
   SolverOptions fallback_options_;     // solve_options_ with fallback_max_iterations
+  SolverOptions first_options_;        // solve_options_ with the cap of StepOptions::fallback_after, or of the rest
+  Vector continue_start_;              // the iterate the first backend goes on from after the fallback
   Vector warm_start_;                  // the step's warm start: the previous step's impulses (d nc)
 
   // Impulses of the previous step by contact key, sorted by key (the warm start).

@@ -435,6 +435,10 @@ PYBIND11_MODULE(_nscd, m) {
       .def_readwrite("overlap_correction", &StepOptions::overlap_correction)
       .def_readwrite("solver", &StepOptions::solver)
       .def_readwrite("solver_options", &StepOptions::solver_options)
+      .def_readwrite("fallback_solver", &StepOptions::fallback_solver, "the hybrid policy's second backend ('': none)")
+      .def_readwrite("fallback_after", &StepOptions::fallback_after,
+                     "iterations of `solver` before the fallback takes over (0: at its cap)")
+      .def_readwrite("fallback_max_iterations", &StepOptions::fallback_max_iterations)
       .def_readwrite("shortcuts", &StepOptions::shortcuts)
       .def("set_friction", [](StepOptions& o, int a, int b, double mu) { o.friction.set(a, b, mu); },
            py::arg("group_a"), py::arg("group_b"), py::arg("mu"))
@@ -451,6 +455,9 @@ PYBIND11_MODULE(_nscd, m) {
       .def_readonly("contacts", &StepReport::contacts)
       .def_readonly("dimension", &StepReport::dimension)
       .def_readonly("solver", &StepReport::solver)
+      .def_readonly("fallback", &StepReport::fallback, "the hybrid policy's second backend ran on this step")
+      .def_readonly("first_error", &StepReport::first_error)
+      .def_property_readonly("iterations", &StepReport::iterations, "iterations of the step's backends together")
       .def_property_readonly("seconds", &StepReport::seconds);
 
   py::class_<Simulation>(m, "Simulation", "Moreau-Jean time stepping of a 2D scene")

@@ -42,6 +42,8 @@ StepOptions shear_step_options(StepOptions o, const Settings& s, const cli::Argu
   o.assemble_delassus = current.assemble_delassus;
   cli::apply_nsgs_flags(args, o.solver_options.nsgs);
   if (s.fallback) o.fallback_solver = *s.fallback;
+  if (s.fallback_after) o.fallback_after = *s.fallback_after;
+  if (s.fallback_max_iterations) o.fallback_max_iterations = *s.fallback_max_iterations;
   if (args.has("tol")) o.solver_options.tolerance = s.tolerance;
   o.threads = threads;
   if (std::string why = o.solver_options.validate(); !why.empty()) throw cli::UsageError(why);
@@ -113,7 +115,7 @@ Totals time_shear(ShearStart& start, const Settings& s, const std::string& run, 
     t.add(report);
     if (!record) continue;
     if (per_step)
-      *per_step << run << ',' << k + 1 << ',' << report.contacts << ',' << report.solver.iterations << ','
+      *per_step << run << ',' << k + 1 << ',' << report.contacts << ',' << report.iterations() << ','
                 << report.solver.error << ',' << (report.solver.converged() ? 1 : 0) << ',' << report.seconds()
                 << '\n';
     dumps->after_step(k, report, sim);

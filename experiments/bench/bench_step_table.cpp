@@ -18,7 +18,7 @@ void Totals::add(const StepReport& r) {
   assembly += r.assembly_seconds;
   solve += r.solve_seconds;
   update += r.update_seconds;
-  iterations += r.solver.iterations;
+  iterations += r.iterations();
   contacts += r.contacts;
   ++steps;
 }

@@ -173,7 +173,7 @@ DropOutcome run_drop(const DropParameters& p, Simulation& sim, const Metadata& m
     for (int k = particles; k < b.size(); ++k) wall_fy += forces.fy[k];
     o.support = -wall_fy / weight;  // the walls push the particles up by -(force on the walls)
     o.contacts = r.contacts;
-    series << r.step << ',' << r.time << ',' << o.ek << ',' << r.contacts << ',' << r.solver.iterations << ','
+    series << r.step << ',' << r.time << ',' << o.ek << ',' << r.contacts << ',' << r.iterations() << ','
            << r.solver.error << ',' << penetration << ',' << o.support << '\n';
     if (s % p.snapshot_every == 0 || s == o.steps) snapshot();
     const auto now = Clock::now();

@@ -55,7 +55,18 @@ const std::vector<BiaxialPreset>& biaxial_presets() {
     small.inertia_number = 1.25e-4;
     small.tolerance = 3e-5;
     small.shear_ramp_steps = 20;
+    // The hybrid policy (StepOptions::fallback_after): a step nsgs has not finished in 5000
+    // sweeps gets up to 2000 pg iterations from nsgs' iterate, then nsgs again. The residual
+    // state's rare cap hits are nsgs cycling a few contacts just above the tolerance, which
+    // pg ends (docs/engine.md); the steps nsgs finishes in fewer sweeps (nearly all) are
+    // untouched.
+    small.fallback_solver = "pg";
+    small.fallback_after = 5000;
+    small.fallback_max_iterations = 2000;
     BiaxialParameters paper = small;
+    paper.fallback_solver = "none";  // not measured at 13000 particles and tol 1e-4
+    paper.fallback_after = 0;
+    paper.fallback_max_iterations = 200;
     paper.preset = "paper";
     paper.particles = 13000;
     paper.anderson_memory = 0;  // plain sweeps are faster at this size (BiaxialParameters)
@@ -115,6 +126,8 @@ BiaxialParameters BiaxialParameters::from_config(Config& c) {
   p.theta = c.real("theta", p.theta);
   p.solver = c.text("solver", p.solver);
   p.fallback_solver = c.text("fallback_solver", p.fallback_solver);
+  p.fallback_after = c.integer("fallback_after", p.fallback_after);
+  p.fallback_max_iterations = c.integer("fallback_max_iterations", p.fallback_max_iterations);
   p.tolerance = c.real("tolerance", p.tolerance);
   p.max_iterations = c.integer("max_iterations", p.max_iterations);
   p.anderson_memory = c.integer("anderson_memory", p.anderson_memory);
@@ -172,6 +185,8 @@ std::string BiaxialParameters::validate() const {
   else if (fallback_solver != "none" && !find_solver(fallback_solver))
     m << "fallback_solver: unknown backend '" << fallback_solver << "' (known: none, " << solver_names() << ")";
   else if (max_iterations < 1) m << "max_iterations must be >= 1";
+  else if (fallback_after < 0) m << "fallback_after must be >= 0 (0: the fallback only at max_iterations; got " << fallback_after << ")";
+  else if (fallback_max_iterations < 1) m << "fallback_max_iterations must be >= 1 (got " << fallback_max_iterations << ")";
   else if (shear_ramp_steps < 0) m << "shear_ramp_steps must be >= 0 (got " << shear_ramp_steps << ")";
   else if (anderson_memory < 0) m << "anderson_memory must be >= 0 (got " << anderson_memory << ")";
   else if (threads < 0) m << "threads must be >= 0 (0: OMP_NUM_THREADS if set, else 1; got " << threads << ")";
@@ -278,6 +293,8 @@ StepOptions biaxial_step_options(const BiaxialParameters& p) {
   o.overlap_removal = p.overlap_removal == "projection" ? OverlapRemoval::projection : OverlapRemoval::velocity;
   o.solver = p.solver;
   o.fallback_solver = p.fallback_solver == "none" ? std::string() : p.fallback_solver;
+  o.fallback_after = p.fallback_after;
+  o.fallback_max_iterations = p.fallback_max_iterations;
   o.solver_options.tolerance = p.tolerance;
   o.solver_options.max_iterations = p.max_iterations;
   o.solver_options.nsgs.anderson_memory = p.anderson_memory;
@@ -756,7 +773,7 @@ void BiaxialRun::sample_series(const StepReport& r, const BoxGeometry& b, const 
       << e.eps_p << ',' << a.q_over_p << ',' << a.stress.p << ',' << a.stress.q << ',' << a.solid_fraction << ','
       << a.connectivity.z << ',' << a.connectivity.floating_fraction << ',' << inertia << ',' << a.grouped_contacts
       << ',' << a.sliding_fraction << ',' << a.types[0].k << ',' << a.types[1].k << ',' << a.types[2].k << ','
-      << r.solver.iterations << ',' << r.solver.error << ',' << penetration / p_.r_min;
+      << r.iterations() << ',' << r.solver.error << ',' << penetration / p_.r_min;
   const QuasiStaticSample check = quasi_static_sample(sim_->bodies(), sim_->contacts(), p_.time_step, a.stress, p_.sigma0);
   for (double ratio : check.wall_ratio) row << ',' << ratio;
   row << ',' << check.sigma_xx_over_sigma0 << ',' << check.sigma_xx_over_wall << ',' << check.sigma_yy_over_wall << ','

@@ -478,6 +478,44 @@ TEST_CASE("the hybrid policy hands a step nsgs leaves above the tolerance to the
   CHECK(unconverged > 20);  // without the fallback the same cap leaves steps unconverged
 }
 
+TEST_CASE("fallback_after hands a step over early, and the first backend finishes what the fallback leaves", "[stepper]") {
+  const double R = 0.01;
+  StepOptions options;
+  options.detection.alert_distance = 0.2 * R;
+  options.solver_options.tolerance = 1e-9;
+  options.solver_options.max_iterations = 5000;
+  options.fallback_solver = "pg";
+  options.fallback_after = 5;            // nsgs hands over after 5 sweeps
+  options.fallback_max_iterations = 1;   // and one pg iteration rarely finishes: nsgs goes on
+  Simulation sim(falling_packing(4, 3, R, true), options);
+  int handed_over = 0, continued = 0;
+  for (int n = 0; n < 400; ++n) {
+    const StepReport report = sim.step();
+    if (report.contacts == 0) continue;
+    INFO("step " << report.step << ": " << report.solver.message << "; first iterations " << report.first_iterations
+                 << ", fallback iterations " << report.fallback_iterations);
+    CHECK(report.solver.converged());  // the whole cap is still there for nsgs
+    if (!report.fallback) {
+      CHECK(report.solver.iterations <= 5);
+      continue;
+    }
+    ++handed_over;
+    CHECK(report.fallback_iterations == 1);
+    CHECK(report.first_iterations >= 5);
+    CHECK(report.iterations() == report.first_iterations + report.fallback_iterations);
+    if (report.first_iterations > 5) {
+      ++continued;
+      CHECK(report.solver.solver == "nsgs");
+      CHECK(report.first_iterations <= 5000);
+    }
+  }
+  CHECK(handed_over > 20);
+  CHECK(continued > 0);
+  StepOptions bad = options;
+  bad.fallback_after = -1;
+  CHECK(bad.validate().find("fallback_after") != std::string::npos);
+}
+
 TEST_CASE("StepOptions::validate names an unknown fallback backend", "[stepper]") {
   StepOptions options;
   options.fallback_solver = "typo";
