@@ -451,6 +451,27 @@ TEST_CASE("the presets' solver settings: Anderson mixing for quick and small, pl
   CHECK(BiaxialParameters::from_config(overridden).anderson_memory == 5);
 }
 
+TEST_CASE("the presets' hybrid policy: pg after 5000 sweeps for small, none for quick and paper", "[biaxial]") {
+  const std::string preset = GENERATE(as<std::string>{}, "quick", "small", "paper");
+  Config c;
+  c.set_from_argument("preset=" + preset);
+  const BiaxialParameters p = BiaxialParameters::from_config(c);
+  const StepOptions o = biaxial_step_options(p);
+  CHECK(o.fallback_solver == (preset == "small" ? "pg" : ""));
+  CHECK(o.fallback_after == (preset == "small" ? 5000 : 0));
+  CHECK(o.fallback_max_iterations == (preset == "small" ? 2000 : 200));
+  CHECK(o.validate().empty());
+  CHECK_THAT(c.to_toml(), Catch::Matchers::Contains("fallback_after = " + std::to_string(p.fallback_after)));
+  for (const char* bad : {"fallback_after=-1", "fallback_max_iterations=0"}) {
+    Config b;
+    b.set_from_argument("preset=" + preset);
+    b.set_from_argument(bad);
+    const std::string key = std::string(bad).substr(0, std::string(bad).find('='));
+    CHECK_THROWS_AS(BiaxialParameters::from_config(b), InputError);
+    CHECK_THROWS_WITH(BiaxialParameters::from_config(b), Catch::Matchers::StartsWith(key + " must be"));
+  }
+}
+
 TEST_CASE("the presets: defined once, their values the keys of parameters.toml", "[biaxial]") {
   CHECK(biaxial_preset_names() == "quick, small, paper");
   REQUIRE(find_biaxial_preset("small") != nullptr);
