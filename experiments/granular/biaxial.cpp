@@ -45,10 +45,10 @@ const std::vector<BiaxialPreset>& biaxial_presets() {
     // At 2000 particles the fixed wall's swing is a mode of the packing at the grains'
     // inertial time, fed by the shear's rearrangements and by each step's residual: an 8x
     // slower shear than 1e-3 and a 3e-5 tolerance bring the walls' interval means within
-    // the check at 7 of the 8 eta of seed 1 (left wall std 0.06-0.09; eta 0.6: 0.104, a
-    // burst near eps_q 0.36), against 0 of 24 runs at 1e-3 with tol 1e-4 (0.21-0.37) and 2
-    // of 8 at I = 2.5e-4, for about 5.5 times the steps and 7-11 times the time per run
-    // (docs/results/quasi-static.md). No setting measured passes at every eta. The top
+    // the check in 22 of 24 runs (3 seeds; left wall std 0.05-0.10, the two others at
+    // 0.103-0.104), against 0 of 24 runs at 1e-3 with tol 1e-4 (0.21-0.37) and 2 of 8 at
+    // I = 2.5e-4, for about 5.5 times the steps per run (docs/results/quasi-static.md).
+    // No setting measured passes at every eta. The top
     // wall reaches v_y over 20 steps, about the inertial time sqrt(m / p) (22 steps), so
     // that the first shear steps are not a shock through the rigid packing: they then
     // converge (the first step ended at the 20000-sweep cap in 6 of 8 runs without it).
