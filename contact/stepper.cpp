@@ -282,8 +282,7 @@ void Simulation::solve_step(StepReport& report, int d, int nc) {
     return;
   // `solver` goes on from the better iterate (solution_: its own or the fallback's).
   first_options_.max_iterations = cap - options_.fallback_after;
-  continue_start_ = solution_.r;
-  const SolverReport rest = solver_->solve(problem_, first_options_, continue_start_, fallback_solution_);
+  const SolverReport rest = solver_->solve(problem_, first_options_, solution_.r, fallback_solution_);
   report.first_iterations += rest.iterations;
   if (fallback_solution_.r.size() == d * nc && fallback_solution_.r.allFinite() && rest.error <= report.solver.error) {
     std::swap(solution_, fallback_solution_);

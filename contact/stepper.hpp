@@ -312,7 +312,6 @@ class Simulation {
   SolverOptions solve_options_;        // options_.solver_options with the step's threads
   SolverOptions fallback_options_;     // solve_options_ with fallback_max_iterations
   SolverOptions first_options_;        // solve_options_ with the cap of StepOptions::fallback_after, or of the rest
-  Vector continue_start_;              // the iterate the first backend goes on from after the fallback
   Vector warm_start_;                  // the step's warm start: the previous step's impulses (d nc)
 
   // Impulses of the previous step by contact key, sorted by key (the warm start).
