@@ -209,6 +209,10 @@ void write_contents(const Writer& out, const Simulation& simulation, const Metad
   out.number("/options/overlap_removal", static_cast<int>(o.overlap_removal));
   out.number("/options/parallel_tolerance", o.detection.parallel_tolerance);
   out.strings("/options/solver", {o.solver});
+  // The hybrid policy ("none": no fallback).
+  out.strings("/options/fallback_solver", {o.fallback_solver.empty() ? std::string("none") : o.fallback_solver});
+  out.number("/options/fallback_after", o.fallback_after);
+  out.number("/options/fallback_max_iterations", o.fallback_max_iterations);
   out.number("/options/tolerance", s.tolerance);
   out.number("/options/max_iterations", s.max_iterations);
   out.number("/options/time_limit", s.time_limit);
@@ -444,6 +448,13 @@ StepOptions read_options(const Reader& in) {
     o.overlap_removal = static_cast<OverlapRemoval>(in.integer("/options/overlap_removal", 0, 1));
   o.detection.parallel_tolerance = in.number<double>("/options/parallel_tolerance");
   o.solver = in.string("/options/solver");
+  // Absent in snapshots written before the snapshot kept the hybrid policy: none.
+  if (in.exists("/options/fallback_solver")) {
+    const std::string fallback = in.string("/options/fallback_solver");
+    o.fallback_solver = fallback == "none" ? std::string() : fallback;
+    o.fallback_after = static_cast<int>(in.integer("/options/fallback_after", 0, kLargestInt));
+    o.fallback_max_iterations = static_cast<int>(in.integer("/options/fallback_max_iterations", 1, kLargestInt));
+  }
   SolverOptions& s = o.solver_options;
   s.tolerance = in.number<double>("/options/tolerance");
   s.max_iterations = static_cast<int>(in.integer("/options/max_iterations", 1, kLargestInt));

@@ -105,6 +105,7 @@ TEST_CASE("a snapshot keeps the overlap removal",
   Simulation plain(mixed_packing(), options);
   write_snapshot(path, plain, {});
   CHECK(read_snapshot(path).simulation.options().overlap_removal == OverlapRemoval::velocity);
+  CHECK(read_snapshot(path).simulation.options().fallback_solver.empty());  // no hybrid policy: none
 }
 
 TEST_CASE("a snapshot round-trips state, contacts, options, history and metadata", "[snapshot]") {
@@ -120,6 +121,9 @@ TEST_CASE("a snapshot round-trips state, contacts, options, history and metadata
   options.solver_options.nsgs.use_factors = false;
   options.solver_options.nsgs.pack_factors = false;
   options.assemble_delassus = true;
+  options.fallback_solver = "pg";
+  options.fallback_after = 40;
+  options.fallback_max_iterations = 7;
   options.friction.set(2, 2, 0.7);
   Bodies bodies = mixed_packing();
   bodies.control[1][0] = DofControl::free;
@@ -178,6 +182,9 @@ TEST_CASE("a snapshot round-trips state, contacts, options, history and metadata
   CHECK(!o.solver_options.nsgs.pack_factors);
   CHECK(o.solver_options.nsgs.use_factors == false);
   CHECK(o.assemble_delassus == true);
+  CHECK(o.fallback_solver == "pg");
+  CHECK(o.fallback_after == 40);
+  CHECK(o.fallback_max_iterations == 7);
   CHECK(o.solver_options.record_history == false);
   CHECK(o.friction.groups == 3);
   CHECK(o.friction.mu == options.friction.mu);
