@@ -17,6 +17,7 @@
 #include "solvers/solve.hpp"
 
 #include <pybind11/eigen.h>
+#include <pybind11/functional.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -273,6 +274,9 @@ PYBIND11_MODULE(_nscd, m) {
       .def_readwrite("verbosity", &O::verbosity)
       .def_readwrite("check_every", &O::check_every)
       .def_readwrite("threads", &O::threads)
+      .def_readwrite("on_evaluation", &O::on_evaluation,
+                     "f(iteration, error, r) -> bool, called at each error evaluation with the iterate it was "
+                     "measured at; True stops the solve (status 'stopped'); None: never called")
       .def_readwrite("nsgs", &O::nsgs)
       .def_readwrite("fb_newton", &O::fb_newton)
       .def_readwrite("lemke", &O::lemke)
@@ -437,7 +441,7 @@ PYBIND11_MODULE(_nscd, m) {
       .def_readwrite("solver_options", &StepOptions::solver_options)
       .def_readwrite("fallback_solver", &StepOptions::fallback_solver, "the hybrid policy's second backend ('': none)")
       .def_readwrite("fallback_after", &StepOptions::fallback_after,
-                     "iterations of `solver` before the fallback takes over (0: at its cap)")
+                     "a fallback try every this many iterations of `solver`, which goes on undisturbed (0: only at its cap)")
       .def_readwrite("fallback_max_iterations", &StepOptions::fallback_max_iterations)
       .def_readwrite("shortcuts", &StepOptions::shortcuts)
       .def("set_friction", [](StepOptions& o, int a, int b, double mu) { o.friction.set(a, b, mu); },

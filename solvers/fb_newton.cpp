@@ -437,7 +437,7 @@ Vector newton_solve(Model& model, const LocalProblem& problem, const SolverOptio
       best_error = error;
       best_z = z;
     }
-    return monitor.record(iteration, error);
+    return monitor.record(iteration, error, r);
   };
 
   // nsgs sweeps from the current r (warm-up and fallback; r is their warm start); z follows.

@@ -512,7 +512,7 @@ struct Scaling {
 template <class Form, class Evaluate>
 void run_interior_point(Form& form, const ConeRays& rays, const Vector& warm_lambda,
                         const SolverOptions& options, SolveMonitor& monitor, SolverReport& report,
-                        Evaluate&& evaluate, Vector& best_r) {
+                        Evaluate&& evaluate, Vector& best_r, double impulse_scale) {
   const auto& settings = options.ipm;
   const int p = rays.constraints(), m = rays.d * rays.nc;
   Vector lambda = warm_lambda, z(p), g(p), r_p(p), r_c(p), dlambda_aff(p), dz_aff(p), dlambda(p), dz(p);
@@ -539,7 +539,10 @@ void run_interior_point(Form& form, const ConeRays& rays, const Vector& warm_lam
     } else {
       ++since_best;
     }
-    if (monitor.record(iteration, error)) {
+    // on_evaluation sees the iterate in the problem's units (r here is scaled).
+    const bool stop = options.on_evaluation ? monitor.record(iteration, error, Vector(impulse_scale * r))
+                                            : monitor.record(iteration, error, r);
+    if (stop) {
       stopped = true;
       break;
     }
@@ -715,7 +718,7 @@ Vector interior_point_impulses(Form& form, const ConeRays& rays, const Scaling& 
     return scaled_error(rays.d, *rays.mu, qnorm, scale, rs, us);
   };
   run_interior_point(form, rays, starting_weights(rays, options, warm_start, scale), options, monitor, report,
-                     evaluate, best_scaled);
+                     evaluate, best_scaled, scale.impulse);
   return scale.impulse * best_scaled;
 }
 
@@ -733,7 +736,7 @@ Vector IpmSolver::iterate(const LocalProblem& problem, const SolverOptions& opti
   if (warm_start.size() == m) {
     const double warm_error = local_error(problem, warm_start).error;
     if (warm_error <= options.tolerance) {
-      monitor.record(0, warm_error);
+      monitor.record(0, warm_error, warm_start);
       return warm_start;
     }
   }

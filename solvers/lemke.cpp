@@ -170,7 +170,7 @@ Vector LemkeSolver::iterate(const LocalProblem& problem, const SolverOptions& op
   Vector best_r = warm_start.size() == m ? warm_start : Vector::Zero(m);
   for (int a = 0; a < problem.contacts(); ++a) friction_cone_projection<2>(best_r.data() + 2 * a, problem.mu[a]);
   double best_error = local_error(problem, best_r).error;
-  bool stopped = monitor.record(0, best_error);
+  bool stopped = monitor.record(0, best_error, best_r);
 
   int pivots = 0;
   if (!stopped) {
@@ -187,7 +187,7 @@ Vector LemkeSolver::iterate(const LocalProblem& problem, const SolverOptions& op
         best_error = e;
         best_r = r;
       }
-      return monitor.record(pivots, e);
+      return monitor.record(pivots, e, r);
     };
 
     enum class Outcome { solution, ray, pivot_cap, monitor_stop } outcome = Outcome::solution;

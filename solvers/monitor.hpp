@@ -26,9 +26,10 @@ class SolveMonitor {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   }
 
-  // Records err after `iteration` iterations. Returns true when the solve must
-  // stop, with report.status set (converged, diverged or time limit).
-  bool record(int iteration, double error) {
+  // Records err after `iteration` iterations, measured at the iterate r (d * contacts).
+  // Returns true when the solve must stop, with report.status set (converged, diverged,
+  // time limit, or stopped by SolverOptions::on_evaluation).
+  bool record(int iteration, double error, const Vector& r) {
     const double t = seconds();
     if (options_.record_history) report_.history.push_back({iteration, t, error});
     if (options_.verbosity >= 2)
@@ -47,6 +48,11 @@ class SolveMonitor {
     if (t >= options_.time_limit) {
       report_.status = SolverStatus::time_limit;
       report_.message = "time limit reached";
+      return true;
+    }
+    if (options_.on_evaluation && options_.on_evaluation(iteration, error, r)) {
+      report_.status = SolverStatus::stopped;
+      report_.message = "stopped by on_evaluation at iteration " + std::to_string(iteration);
       return true;
     }
     return false;

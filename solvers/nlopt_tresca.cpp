@@ -102,7 +102,7 @@ Vector NloptTrescaSolver::iterate(const LocalProblem& problem, const SolverOptio
       best_error = e;
       best_r = r;
     }
-    return monitor.record(iteration, e);
+    return monitor.record(iteration, e, r);
   };
 
   bool stopped = evaluate(0);

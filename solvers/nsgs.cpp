@@ -1214,7 +1214,7 @@ Vector solve_fixed(const LocalProblem& problem, const SolverOptions& options, co
     // it took to reach the best one (and at least 100) turns the mixing off for the rest
     // of the solve (plain sweeps converge where it stalls).
     if (anderson && iteration - best_iteration > std::max(100, best_iteration)) anderson.reset();
-    return monitor.record(iteration, e);
+    return monitor.record(iteration, e, r);
   };
 
   bool stopped = evaluate(0);

@@ -13,6 +13,7 @@
 #include "solvers/pg_options.hpp"
 
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <string>
 
@@ -41,6 +42,15 @@ struct SolverOptions {
   // set, else 1 (resolved_threads()). The result does not depend on it: every
   // parallel sum is made of fixed blocks added in block order.
   int threads = 0;                         // >= 0
+  // Called at each error evaluation (every check_every iterations, or wherever the backend
+  // evaluates err) with the iteration count, err and the iterate it was measured at (d *
+  // contacts impulses, the problem's units), after the tolerance, divergence and time
+  // checks; returning true stops the solve with status `stopped`, and the solve returns
+  // its best iterate as for any other stop. Empty (the default): never called. A cold
+  // path, once per evaluation (Ceres' IterationCallback). The stepper's hybrid policy
+  // uses it to try a second backend from the first one's iterate without interrupting
+  // it (StepOptions::fallback_after).
+  std::function<bool(int iteration, double error, const Vector& r)> on_evaluation;
 
   // Each backend's own options, declared and checked next to it (solvers/<backend>_options.hpp,
   // solvers/<backend>.cpp); a backend ignores the others'.

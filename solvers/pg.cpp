@@ -195,7 +195,8 @@ Vector solve_fixed(const LocalProblem& problem, const SolverOptions& options, co
   Wx_prev = Wx;
   u_scaled = Wx + q_scaled;
   desaxce(u_scaled);
-  bool stopped = monitor.record(0, evaluate());
+  const double e0 = evaluate();
+  bool stopped = monitor.record(0, e0, r);
 
   double theta = 1.0, beta = 0.0;
   int iteration = 0;
@@ -261,7 +262,7 @@ Vector solve_fixed(const LocalProblem& problem, const SolverOptions& options, co
     }
     if (iteration % options.check_every == 0 || iteration == options.max_iterations ||
         !(e > options.tolerance) || monitor.seconds() >= options.time_limit)
-      stopped = monitor.record(iteration, e);
+      stopped = monitor.record(iteration, e, r);
   }
   report.iterations = iteration;
   if (!stopped) monitor.hit_max_iterations();

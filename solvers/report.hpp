@@ -15,6 +15,7 @@ enum class SolverStatus {
   diverged,             // a non-finite number appeared, or the iteration blew up
   linear_solve_failed,  // a factorisation or linear solve failed
   invalid_input,        // the problem or options were rejected (see message)
+  stopped,              // SolverOptions::on_evaluation asked to stop
 };
 
 const char* to_string(SolverStatus status);

@@ -19,6 +19,7 @@ const char* to_string(SolverStatus status) {
     case SolverStatus::diverged: return "diverged";
     case SolverStatus::linear_solve_failed: return "linear_solve_failed";
     case SolverStatus::invalid_input: return "invalid_input";
+    case SolverStatus::stopped: return "stopped";
   }
   return "unknown";
 }

@@ -39,7 +39,9 @@ def options(solver="nsgs", tol=1e-8, max_iter=10000, time_limit=None, **backend_
     """SolverOptions for `solver`, from the options `nscd solve` uses (the library's
     defaults with check_every = 25): tolerance, iteration cap, wall-time limit (s) and the
     backend's own options by name (e.g. relaxation=1.2, anderson_memory=0 for nsgs;
-    linear_solver="umfpack" for fb-newton), or check_every, verbosity, record_history."""
+    linear_solver="umfpack" for fb-newton), or check_every, verbosity, record_history, and
+    on_evaluation: f(iteration, error, r) called at each error evaluation, a true result
+    stops the solve (status "stopped")."""
     o = _nscd.standalone_solver_options()  # as `nscd solve`: check_every = 25
     o.tolerance = float(tol)
     o.max_iterations = int(max_iter)
@@ -47,6 +49,12 @@ def options(solver="nsgs", tol=1e-8, max_iter=10000, time_limit=None, **backend_
         o.time_limit = float(time_limit)
     sub = getattr(o, _BACKEND_OPTIONS[solver]) if solver in _BACKEND_OPTIONS else None
     for key, value in backend_options.items():
+        if key == "on_evaluation":
+            # f(iteration, error, r) -> truthy to stop (status 'stopped'), as scipy's callbacks
+            if value is not None and not callable(value):
+                raise TypeError("on_evaluation must be callable as f(iteration, error, r) or None")
+            o.on_evaluation = None if value is None else (lambda i, e, r, f=value: bool(f(i, e, r)))
+            continue
         if key in _COMMON:
             setattr(o, key, value)
             continue

@@ -101,6 +101,31 @@ def test_errors_are_python_exceptions_with_the_library_message():
         nscd.read_fclib("no_such_file.hdf5")
 
 
+def test_on_evaluation_sees_each_iterate_and_can_stop_the_solve():
+    rng = np.random.default_rng(3)
+    B = rng.standard_normal((16, 16))
+    W = B @ B.T / 16 + np.eye(16)
+    q = np.tile([-1.0, 0.3], 8) + 0.1 * rng.standard_normal(16)
+    p = nscd.LocalProblem(W=W, q=q, mu=[0.3] * 8, dimension=2)
+    seen = []
+
+    def callback(iteration, error, r):
+        seen.append((iteration, error, np.array(r)))
+        return len(seen) == 3  # stop at the third evaluation
+
+    result = nscd.solve(p, solver="pg", tol=1e-300, max_iter=1000, check_every=1, on_evaluation=callback)
+    assert result.report.status == "stopped" and len(seen) == 3
+    for iteration, error, r in seen:
+        assert r.shape == (16,)
+        assert nscd.local_error(p, r) == pytest.approx(error, rel=1e-9)
+    # A callback returning None never stops; None as the option means no callback.
+    quiet = nscd.solve(p, solver="nsgs", tol=1e-10, on_evaluation=lambda i, e, r: None)
+    assert quiet.converged
+    assert nscd.solve(p, solver="nsgs", tol=1e-10, on_evaluation=None).converged
+    with pytest.raises(TypeError, match="on_evaluation must be callable"):
+        nscd.solve(p, on_evaluation=3)
+
+
 def test_backend_options_by_name_reach_the_backend():
     p = one_contact()
     plain = nscd.solve(p, solver="nsgs", tol=1e-12, relaxation=0.5, sweep="backward", anderson_memory=0)

@@ -3,11 +3,14 @@
 #include <catch2/catch.hpp>
 
 #include "formulation/error.hpp"
+#include "formulation/zoo/zoo.hpp"
 #include "solvers/solver.hpp"
 #include "problems.hpp"
 
 #include <cmath>
 #include <limits>
+#include <random>
+#include <vector>
 
 using namespace nscd;
 using nscd::test::vec;
@@ -159,6 +162,46 @@ TEST_CASE("every backend: bad options and inconsistent problems are statuses", "
     LocalProblem bad = good;
     bad.q[0] = std::nan("");
     CHECK(solver->solve(bad, SolverOptions{}, s).status == SolverStatus::invalid_input);
+  }
+}
+
+TEST_CASE("every backend: on_evaluation sees each evaluated iterate and can stop the solve", "[backends]") {
+  const SolverEntry& entry = GENERATE(from_range(solver_registry()));
+  std::mt19937 rng(7);
+  const LocalProblem p = zoo::random_dense(12, 0.3, 0.0, rng);
+  if (!unsupported_reason(entry, p.dimension, p.contacts()).empty()) return;
+  INFO("backend " << entry.name);
+  struct Call {
+    int iteration;
+    double error;
+    Vector r;
+  };
+  std::vector<Call> calls;
+  SolverOptions options;
+  options.tolerance = 1e-300;  // never met: every evaluation reaches the callback
+  options.max_iterations = 1000;
+  options.on_evaluation = [&](int iteration, double error, const Vector& r) {
+    calls.push_back({iteration, error, r});
+    return calls.size() == 3;  // stop at the third evaluation
+  };
+  auto solver = entry.make();
+  Solution s;
+  const SolverReport report = solver->solve(p, options, s);
+  REQUIRE(!calls.empty());
+  for (const Call& c : calls) {
+    // The error handed over is the one of the iterate handed over.
+    REQUIRE(c.r.size() == p.size());
+    CHECK(local_error(p, c.r).error == Approx(c.error).epsilon(1e-6).margin(1e-14));
+  }
+  if (calls.size() == 3) {
+    CHECK(report.status == SolverStatus::stopped);
+    CHECK_THAT(report.message, Catch::Matchers::Contains("on_evaluation"));
+    CHECK(std::string(to_string(report.status)) == "stopped");
+    double best = std::numeric_limits<double>::infinity();
+    for (const Call& c : calls) best = std::min(best, c.error);
+    CHECK(report.error <= best * (1.0 + 1e-6) + 1e-14);  // the best iterate, as for any stop
+  } else {
+    CHECK(report.status != SolverStatus::stopped);  // ended before a third evaluation
   }
 }
 
