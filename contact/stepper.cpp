@@ -266,36 +266,60 @@ bool Simulation::run_fallback(StepReport& report, int d, int nc) {
   return true;
 }
 
-// The step's solve. `solver` first; where it ends above the tolerance, the fallback. With
-// StepOptions::fallback_after, `solver` hands over after that many iterations, and when
-// the fallback leaves the step above the tolerance too, `solver` goes on from the better
-// iterate for the rest of its cap, and the fallback has a last try from where it ends.
+// One of the fallback's tries during the first backend's solve (SolverOptions::on_evaluation,
+// StepOptions::fallback_after): from the first backend's iterate r, at the first evaluation
+// at or past probe_.next. Returns true (stop the first backend) when the try converged.
+bool Simulation::try_fallback(int iteration, double error, const Vector& r) {
+  if (iteration < probe_.next) return false;
+  const int every = options_.fallback_after;
+  probe_.next = (iteration / every + 1) * every;
+  StepReport& report = *probe_.report;
+  // Factors only (W not assembled): a backend that needs W gets it assembled here (the
+  // first backend sweeps on the factors and does not read W).
+  if (problem_.W.size() == 0 && !fallback_entry_->uses_factors) local_problem();
+  const SolverReport second = fallback_->solve(problem_, fallback_options_, r, fallback_solution_);
+  if (!report.fallback) report.first_error = error;
+  report.fallback = true;
+  report.fallback_iterations += second.iterations;
+  if (!second.converged() || fallback_solution_.r.size() != r.size() || !fallback_solution_.r.allFinite())
+    return false;
+  probe_.solved = true;
+  probe_.solved_report = second;
+  probe_.solved_report.message += " (fallback after " + std::to_string(iteration) + " iterations of " + entry_->name + ")";
+  return true;
+}
+
+// The step's solve: `solver` first, with the fallback tried from its iterate every
+// StepOptions::fallback_after iterations while it runs (try_fallback), and once more where
+// it ends above the tolerance (run_fallback).
 void Simulation::solve_step(StepReport& report, int d, int nc) {
-  const int cap = solve_options_.max_iterations;
-  const bool early = fallback_ != nullptr && options_.fallback_after > 0 && options_.fallback_after < cap;
-  first_options_.max_iterations = early ? options_.fallback_after : cap;
-  report.solver = solver_->solve(problem_, first_options_, warm_start_, solution_);
+  const bool probing = fallback_ != nullptr && options_.fallback_after > 0 &&
+                       options_.fallback_after < solve_options_.max_iterations &&
+                       unsupported_reason(*fallback_entry_, d, nc).empty();
+  probe_ = Probe{};
+  if (probing) {
+    probe_.report = &report;
+    probe_.next = options_.fallback_after;
+    first_options_.on_evaluation = [this](int iteration, double error, const Vector& r) {
+      return try_fallback(iteration, error, r);
+    };
+  }
+  {
+    // No pointer to this simulation is left in the options after the solve (a moved
+    // simulation would dangle), whatever way the solve ends.
+    struct Clear {
+      SolverOptions& o;
+      ~Clear() { o.on_evaluation = nullptr; }
+    } clear{first_options_};
+    report.solver = solver_->solve(problem_, first_options_, warm_start_, solution_);
+  }
   report.first_iterations = report.solver.iterations;
-  const bool at_cap = report.solver.status == SolverStatus::max_iterations;  // not a time limit, not a failure
-  const bool handed_over = run_fallback(report, d, nc);
-  if (!early || !at_cap || report.solver.converged() || solution_.r.size() != d * nc || !solution_.r.allFinite())
-    return;
-  // `solver` goes on from the better iterate (solution_: its own or the fallback's).
-  first_options_.max_iterations = cap - options_.fallback_after;
-  const SolverReport rest = solver_->solve(problem_, first_options_, solution_.r, fallback_solution_);
-  report.first_iterations += rest.iterations;
-  if (fallback_solution_.r.size() == d * nc && fallback_solution_.r.allFinite() && rest.error <= report.solver.error) {
+  if (probe_.solved) {
     std::swap(solution_, fallback_solution_);
-    report.solver = rest;
-    if (handed_over)
-      report.solver.message += " (" + entry_->name + " again after the fallback, " +
-                               std::to_string(report.first_iterations) + " iterations of it in all)";
-  }
-  if (!handed_over) {  // one backend only: one report, its iterations in all
-    report.solver.iterations = report.first_iterations;
+    report.solver = probe_.solved_report;
     return;
   }
-  run_fallback(report, d, nc);  // a last try from where `solver` ended
+  run_fallback(report, d, nc);  // `solver` ended above the tolerance: the last try
 }
 
 void Simulation::choose_solver() {

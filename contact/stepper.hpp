@@ -120,13 +120,14 @@ struct StepOptions {
   // iterate has the lower error (StepReport::fallback says it ran). Empty: none.
   std::string fallback_solver;
   int fallback_max_iterations = 200;              // the fallback's cap (for ipm: Newton steps), >= 1
-  // With a fallback: the iterations `solver` gets before it hands over (0: all of
-  // solver_options.max_iterations). A step `solver` has not finished by then goes to the
-  // fallback; when that one ends above the tolerance too, `solver` goes on from the better
-  // of the two iterates for the rest of max_iterations, and the fallback has a last try
-  // from where it ends. nsgs that has not converged in a
-  // few hundred sweeps of a warm-started shear step is mostly cycling a few contacts just
-  // above the tolerance, which a few pg iterations end (docs/engine.md, hybrid policy).
+  // With a fallback: every fallback_after iterations of `solver` (0: only at its cap), the
+  // fallback is tried from `solver`'s current iterate while `solver` goes on undisturbed
+  // (SolverOptions::on_evaluation, at the first error evaluation at or past each multiple);
+  // the first try that converges ends the step, and one that does not costs its
+  // iterations only. `solver` is never restarted: a restarted nsgs loses its Anderson
+  // memory and goes back to its best iterate, which on the steps it cycles costs more than
+  // the fallback saves (docs/engine.md, hybrid policy). Where `solver` ends above the
+  // tolerance, the fallback has its try at the end as without fallback_after.
   int fallback_after = 0;                         // iterations of `solver`, >= 0
   FrictionTable friction;
   bool shortcuts = true;                          // take the scene's shortcuts (see the file comment)
@@ -154,7 +155,7 @@ struct StepReport {
   SolverReport solver;       // status, iterations, error, seconds of the backend (of the fallback
                              // when it ran and did better)
   bool fallback = false;     // StepOptions::fallback_solver ran on this step
-  double first_error = 0.0;  // err of the first backend when the fallback ran (at the handover)
+  double first_error = 0.0;  // err of the first backend when the fallback ran (at its first try)
   int first_iterations = 0;      // iterations of the first backend, in all
   int fallback_iterations = 0;   // iterations of the fallback, in all (0 when it did not run)
   double detection_seconds = 0.0;
@@ -311,7 +312,15 @@ class Simulation {
   Solution solution_;
   SolverOptions solve_options_;        // options_.solver_options with the step's threads
   SolverOptions fallback_options_;     // solve_options_ with fallback_max_iterations
-  SolverOptions first_options_;        // solve_options_ with the cap of StepOptions::fallback_after, or of the rest
+  SolverOptions first_options_;        // solve_options_, with on_evaluation set for the step's probes
+  // The fallback's tries during the first backend's solve (StepOptions::fallback_after):
+  struct Probe {
+    StepReport* report = nullptr;  // the step's report (fallback, first_error, fallback_iterations)
+    int next = 0;                  // the iteration of the next try
+    bool solved = false;           // a try converged: the step takes fallback_solution_
+    SolverReport solved_report;    // that try's report
+  } probe_;
+  bool try_fallback(int iteration, double error, const Vector& r);
   Vector warm_start_;                  // the step's warm start: the previous step's impulses (d nc)
 
   // Impulses of the previous step by contact key, sorted by key (the warm start).

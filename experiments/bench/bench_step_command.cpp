@@ -51,7 +51,7 @@ const std::vector<cli::OptionSpec>& bench_step_options() {
       {"snapshot", true, "with --from: start from RUN/snapshots/NAME.h5 (default " + d.snapshot + "; e.g. eps_q_0.2000)", "NAME"},
       {"per-step", true, "with --from: write each timed step's contacts, sweeps, error and seconds as CSV", "FILE.csv"},
       {"fallback", true, "with --from: the hybrid policy's second backend (StepOptions::fallback_solver; default: the run's, none: off)", "NAME"},
-      {"fallback-after", true, "with --from: iterations of the first backend before the fallback (StepOptions::fallback_after; default: the run's, 0: at the cap)", "N"},
+      {"fallback-after", true, "with --from: try the fallback every N iterations of the first backend, which goes on undisturbed (StepOptions::fallback_after; default: the run's, 0: only at the cap)", "N"},
       {"fallback-max-iterations", true, "with --from: the fallback's cap (StepOptions::fallback_max_iterations; default: the run's)", "N"},
       {"dump-steps", true, "with --from: write these shear steps' local problems (1-based) as RUN/dumps/shear_step_N.hdf5 (NAME_step_N.hdf5 with --snapshot)", "N,..."},
       {"dump-unconverged", true, "with --from: also write the first K other timed steps that end above the tolerance (at the sweep cap), named as --dump-steps (default " + std::to_string(d.dump_unconverged) + ")", "K"},

@@ -55,14 +55,14 @@ const std::vector<BiaxialPreset>& biaxial_presets() {
     small.inertia_number = 1.25e-4;
     small.tolerance = 3e-5;
     small.shear_ramp_steps = 20;
-    // The hybrid policy (StepOptions::fallback_after): a step nsgs has not finished in 5000
-    // sweeps gets up to 2000 pg iterations from nsgs' iterate, then nsgs again. The residual
-    // state's rare cap hits are nsgs cycling a few contacts just above the tolerance, which
-    // pg ends (docs/engine.md); the steps nsgs finishes in fewer sweeps (nearly all) are
-    // untouched.
+    // The hybrid policy (StepOptions::fallback_after): every 500 sweeps of a step nsgs has
+    // not finished, 20 pg iterations from nsgs' iterate while nsgs goes on. The steps nsgs
+    // takes thousands of sweeps over are mostly nsgs cycling a few contacts just above the
+    // tolerance, which pg ends in a few iterations (docs/engine.md); the steps nsgs
+    // finishes in fewer than 500 sweeps (nearly all) are untouched.
     small.fallback_solver = "pg";
-    small.fallback_after = 5000;
-    small.fallback_max_iterations = 2000;
+    small.fallback_after = 500;
+    small.fallback_max_iterations = 20;
     BiaxialParameters paper = small;
     paper.fallback_solver = "none";  // not measured at 13000 particles and tol 1e-4
     paper.fallback_after = 0;

@@ -54,7 +54,7 @@ struct BiaxialParameters {
   // Hybrid policy (StepOptions::fallback_solver): the backend that takes a step `solver`
   // ends above the tolerance; "none": no fallback.
   std::string fallback_solver = "none";
-  int fallback_after = 0;              // iterations of `solver` before the fallback (StepOptions::fallback_after; 0: at max_iterations)
+  int fallback_after = 0;              // a fallback try every this many iterations of `solver` (StepOptions::fallback_after; 0: only at max_iterations)
   int fallback_max_iterations = 200;   // the fallback's cap (StepOptions::fallback_max_iterations)
   double tolerance = 1e-4;             // err of formulation.md §4 per step
   // Sweeps per step at most. With the projection, the steps that end at a 2000-sweep cap

@@ -478,39 +478,50 @@ TEST_CASE("the hybrid policy hands a step nsgs leaves above the tolerance to the
   CHECK(unconverged > 20);  // without the fallback the same cap leaves steps unconverged
 }
 
-TEST_CASE("fallback_after hands a step over early, and the first backend finishes what the fallback leaves", "[stepper]") {
+TEST_CASE("fallback_after tries the fallback every N iterations without disturbing the first backend", "[stepper]") {
   const double R = 0.01;
   StepOptions options;
   options.detection.alert_distance = 0.2 * R;
   options.solver_options.tolerance = 1e-9;
   options.solver_options.max_iterations = 5000;
   options.fallback_solver = "pg";
-  options.fallback_after = 5;            // nsgs hands over after 5 sweeps
-  options.fallback_max_iterations = 1;   // and one pg iteration rarely finishes: nsgs goes on
+  options.fallback_after = 5;            // a pg try every 5 sweeps of nsgs
+  options.fallback_max_iterations = 1;   // one pg iteration rarely finishes: nsgs goes on
   Simulation sim(falling_packing(4, 3, R, true), options);
-  int handed_over = 0, continued = 0;
+  StepOptions alone = options;
+  alone.fallback_solver.clear();
+  Simulation plain(falling_packing(4, 3, R, true), alone);
+  int tried = 0, finished_by_nsgs = 0, compared = 0;
+  bool same_so_far = true;  // no pg try has ended a step yet: both runs are the same steps
   for (int n = 0; n < 400; ++n) {
     const StepReport report = sim.step();
-    if (report.contacts == 0) continue;
+    const StepReport reference = plain.step();
     INFO("step " << report.step << ": " << report.solver.message << "; first iterations " << report.first_iterations
                  << ", fallback iterations " << report.fallback_iterations);
     CHECK(report.solver.converged());  // the whole cap is still there for nsgs
-    if (!report.fallback) {
-      CHECK(report.solver.iterations <= 5);
-      continue;
+    CHECK(report.iterations() == (report.fallback ? report.first_iterations + report.fallback_iterations
+                                                  : report.solver.iterations));
+    if (report.fallback) {
+      ++tried;
+      CHECK(report.first_iterations >= 5);
+      // At most one try per 5 sweeps, each of one pg iteration.
+      CHECK(report.fallback_iterations >= 1);
+      CHECK(report.fallback_iterations <= report.first_iterations / 5);
+      if (report.solver.solver == "nsgs") ++finished_by_nsgs;
     }
-    ++handed_over;
-    CHECK(report.fallback_iterations == 1);
-    CHECK(report.first_iterations >= 5);
-    CHECK(report.iterations() == report.first_iterations + report.fallback_iterations);
-    if (report.first_iterations > 5) {
-      ++continued;
-      CHECK(report.solver.solver == "nsgs");
-      CHECK(report.first_iterations <= 5000);
+    if (report.solver.solver == "pg") same_so_far = false;
+    if (same_so_far) {
+      // The tries do not touch nsgs: the same sweeps, the same state, bit for bit.
+      ++compared;
+      CHECK(report.first_iterations == reference.solver.iterations);
+      CHECK(report.solver.error == reference.solver.error);
+      CHECK(sim.bodies().x == plain.bodies().x);
+      CHECK(sim.bodies().omega == plain.bodies().omega);
     }
   }
-  CHECK(handed_over > 20);
-  CHECK(continued > 0);
+  CHECK(tried > 20);
+  CHECK(finished_by_nsgs > 10);
+  CHECK(compared > 20);
   StepOptions bad = options;
   bad.fallback_after = -1;
   CHECK(bad.validate().find("fallback_after") != std::string::npos);

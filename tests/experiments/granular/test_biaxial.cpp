@@ -458,8 +458,8 @@ TEST_CASE("the presets' hybrid policy: pg after 5000 sweeps for small, none for 
   const BiaxialParameters p = BiaxialParameters::from_config(c);
   const StepOptions o = biaxial_step_options(p);
   CHECK(o.fallback_solver == (preset == "small" ? "pg" : ""));
-  CHECK(o.fallback_after == (preset == "small" ? 5000 : 0));
-  CHECK(o.fallback_max_iterations == (preset == "small" ? 2000 : 200));
+  CHECK(o.fallback_after == (preset == "small" ? 500 : 0));
+  CHECK(o.fallback_max_iterations == (preset == "small" ? 20 : 200));
   CHECK(o.validate().empty());
   CHECK_THAT(c.to_toml(), Catch::Matchers::Contains("fallback_after = " + std::to_string(p.fallback_after)));
   for (const char* bad : {"fallback_after=-1", "fallback_max_iterations=0"}) {
