@@ -53,6 +53,40 @@ namespace nscd {
 
 namespace {
 
+// The part of a solve that depends only on W, mu and the scaling options: W in block rows,
+// scaled (W'), the scales D^-1/2, mu' and the power-iteration estimate of L. The solver
+// keeps it and reuses it when the next solve has the same W (its pattern and values, entry
+// by entry), mu, dimension and options, as a time step's second backend does: the
+// stepper's tries (StepOptions::fallback_after) solve one problem from several iterates,
+// and the set-up (20 power iterations, each two block products) costs far more than a
+// comparison pass over W.
+struct PgSetup {
+  // The key, a copy of the inputs (W in compressed CSC).
+  int dimension = 0;
+  bool contact_scaling = false;
+  int power_iterations = 0;
+  std::vector<int> outer, inner;
+  std::vector<double> values;
+  Vector mu;
+  bool valid = false;
+  // The set-up.
+  BlockSparseMatrix W;
+  Vector scale, mu_scaled;
+  double lipschitz = 1.0;
+
+  bool matches(const LocalProblem& p, const SolverOptions::Pg& pg) const {
+    const SparseMatrix& A = p.W;
+    if (!valid || !A.isCompressed() || p.dimension != dimension || pg.contact_scaling != contact_scaling ||
+        pg.power_iterations != power_iterations || A.outerSize() + 1 != static_cast<Eigen::Index>(outer.size()) ||
+        A.nonZeros() != static_cast<Eigen::Index>(values.size()) || p.mu.size() != mu.size())
+      return false;
+    const auto n = static_cast<std::size_t>(A.nonZeros());
+    return std::equal(outer.begin(), outer.end(), A.outerIndexPtr()) &&
+           std::equal(inner.begin(), inner.end(), A.innerIndexPtr()) &&
+           std::equal(values.begin(), values.end(), A.valuePtr()) && n == values.size() && p.mu == mu;
+  }
+};
+
 class PgSolver final : public Solver {
  public:
   std::string name() const override { return "pg"; }
@@ -60,6 +94,9 @@ class PgSolver final : public Solver {
  protected:
   Vector iterate(const LocalProblem& problem, const SolverOptions& options, const Vector& warm_start,
                  SolveMonitor& monitor, SolverReport& report) override;
+
+ private:
+  PgSetup setup_;
 };
 
 // Backtracking doublings of L per step (a factor 2^60: only a non-finite W' x+ gets there).
@@ -138,20 +175,44 @@ void scale_by_contact(BlockSparseMatrix& W, const Vector& mu, Vector& scale, Vec
     }
 }
 
+// The set-up of PgSetup for `problem`, in place (its key included).
+template <int D>
+void build_setup(const LocalProblem& problem, const SolverOptions::Pg& pg, PgSetup& setup) {
+  const int m = problem.size();
+  setup.valid = false;
+  setup.W = BlockSparseMatrix::from_sparse(problem.W, D);
+  setup.scale = Vector::Ones(m);
+  setup.mu_scaled = problem.mu;
+  if (pg.contact_scaling) scale_by_contact<D>(setup.W, problem.mu, setup.scale, setup.mu_scaled);
+  Vector v(m), Bv(m), BTv(m);
+  setup.lipschitz = symmetric_part_norm(setup.W, pg.power_iterations, v, Bv, BTv);
+  if (!(setup.lipschitz > 0.0) || !std::isfinite(setup.lipschitz)) setup.lipschitz = 1.0;
+  const SparseMatrix& A = problem.W;
+  if (!A.isCompressed()) return;  // not kept: the key reads the compressed arrays
+  setup.dimension = D;
+  setup.contact_scaling = pg.contact_scaling;
+  setup.power_iterations = pg.power_iterations;
+  setup.outer.assign(A.outerIndexPtr(), A.outerIndexPtr() + A.outerSize() + 1);
+  setup.inner.assign(A.innerIndexPtr(), A.innerIndexPtr() + A.nonZeros());
+  setup.values.assign(A.valuePtr(), A.valuePtr() + A.nonZeros());
+  setup.mu = problem.mu;
+  setup.valid = true;
+}
+
 template <int D>
 Vector solve_fixed(const LocalProblem& problem, const SolverOptions& options, const Vector& warm_start,
-                   SolveMonitor& monitor, SolverReport& report) {
+                   SolveMonitor& monitor, SolverReport& report, PgSetup& setup) {
   const SolverOptions::Pg& pg = options.pg;
   const int nc = problem.contacts();
   const int m = problem.size();
 
-  // The (scaled) problem: W', q', mu'; x = r / scale.
-  BlockSparseMatrix W = BlockSparseMatrix::from_sparse(problem.W, D);
+  // The (scaled) problem: W', q', mu'; x = r / scale (set up here, or the last solve's).
+  if (!setup.matches(problem, pg)) build_setup<D>(problem, pg, setup);
+  const BlockSparseMatrix& W = setup.W;
   // W x by block rows over the threads (the same bits for any count).
   const int threads = resolved_threads(options.threads);
-  Vector scale = Vector::Ones(m);
-  Vector mu_scaled = problem.mu;
-  if (pg.contact_scaling) scale_by_contact<D>(W, problem.mu, scale, mu_scaled);
+  const Vector& scale = setup.scale;
+  const Vector& mu_scaled = setup.mu_scaled;
   const Vector q_scaled = scale.cwiseProduct(problem.q);
 
   // State and scratch, allocated once. x, x_prev: iterates in K'; y: extrapolated
@@ -159,8 +220,7 @@ Vector solve_fixed(const LocalProblem& problem, const SolverOptions& options, co
   Vector x(m), x_prev(m), Wx(m), Wx_prev(m), y(m), Wy(m), gradient(m), x_new(m), Wx_new(m);
   Vector u_scaled(m), r(m), u(m), best_r(m), correction(nc);
 
-  double lipschitz = symmetric_part_norm(W, pg.power_iterations, gradient, y, Wy);
-  if (!(lipschitz > 0.0) || !std::isfinite(lipschitz)) lipschitz = 1.0;
+  double lipschitz = setup.lipschitz;
 
   // s'(u') per contact.
   auto desaxce = [&](const Vector& velocity) {
@@ -271,8 +331,8 @@ Vector solve_fixed(const LocalProblem& problem, const SolverOptions& options, co
 
 Vector PgSolver::iterate(const LocalProblem& problem, const SolverOptions& options, const Vector& warm_start,
                          SolveMonitor& monitor, SolverReport& report) {
-  if (problem.dimension == 2) return solve_fixed<2>(problem, options, warm_start, monitor, report);
-  return solve_fixed<3>(problem, options, warm_start, monitor, report);
+  if (problem.dimension == 2) return solve_fixed<2>(problem, options, warm_start, monitor, report, setup_);
+  return solve_fixed<3>(problem, options, warm_start, monitor, report, setup_);
 }
 
 }  // namespace

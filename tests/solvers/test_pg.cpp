@@ -5,11 +5,14 @@
 
 #include "formulation/error.hpp"
 #include "formulation/fclib.hpp"
+#include "formulation/zoo/zoo.hpp"
 #include "solvers/solver.hpp"
 #include "problems.hpp"
 #include "support.hpp"
 
 #include <cstdint>
+#include <random>
+#include <vector>
 
 using namespace nscd;
 
@@ -146,4 +149,32 @@ TEST_CASE("pg options: validate() names the option", "[pg][options]") {
   o = SolverOptions{};
   o.pg.outer_ratio = -1.0;
   CHECK_THAT(o.validate(), Catch::Matchers::Contains("pg.outer_ratio"));
+}
+
+TEST_CASE("pg reuses its set-up for the same W and mu and sets up again when they change", "[pg]") {
+  std::mt19937 rng(11);
+  const LocalProblem p = zoo::random_dense(10, 0.4, 0.0, rng);
+  LocalProblem other_w = p;  // the same pattern, other values
+  other_w.W.coeffs() *= 1.5;
+  LocalProblem other_mu = p;
+  other_mu.mu[3] = 0.9;
+  SolverOptions options;
+  options.tolerance = 1e-10;
+  options.max_iterations = 50;  // stopped before convergence: the iterates themselves are compared
+  const Vector warm = Vector::Constant(p.size(), 0.1);
+  // Each solve of one solver object against a new solver's solve of the same input.
+  auto kept = find_solver("pg")->make();
+  const std::vector<const LocalProblem*> sequence = {&p, &p, &other_w, &other_w, &other_mu, &p};
+  const std::vector<Vector> starts = {Vector(), warm};
+  for (const LocalProblem* q : sequence) {
+    for (const Vector& start : starts) {
+      Solution a, b;
+      const SolverReport ra = start.size() ? kept->solve(*q, options, start, a) : kept->solve(*q, options, a);
+      auto fresh = find_solver("pg")->make();
+      const SolverReport rb = start.size() ? fresh->solve(*q, options, start, b) : fresh->solve(*q, options, b);
+      CHECK(ra.iterations == rb.iterations);
+      CHECK(ra.error == rb.error);
+      CHECK(a.r == b.r);
+    }
+  }
 }
