@@ -213,6 +213,7 @@ void write_contents(const Writer& out, const Simulation& simulation, const Metad
   out.strings("/options/fallback_solver", {o.fallback_solver.empty() ? std::string("none") : o.fallback_solver});
   out.number("/options/fallback_after", o.fallback_after);
   out.number("/options/fallback_max_iterations", o.fallback_max_iterations);
+  out.number("/options/fallback_try_iterations", o.fallback_try_iterations);
   out.number("/options/tolerance", s.tolerance);
   out.number("/options/max_iterations", s.max_iterations);
   out.number("/options/time_limit", s.time_limit);
@@ -454,6 +455,8 @@ StepOptions read_options(const Reader& in) {
     o.fallback_solver = fallback == "none" ? std::string() : fallback;
     o.fallback_after = static_cast<int>(in.integer("/options/fallback_after", 0, kLargestInt));
     o.fallback_max_iterations = static_cast<int>(in.integer("/options/fallback_max_iterations", 1, kLargestInt));
+    if (in.exists("/options/fallback_try_iterations"))
+      o.fallback_try_iterations = static_cast<int>(in.integer("/options/fallback_try_iterations", 1, kLargestInt));
   }
   SolverOptions& s = o.solver_options;
   s.tolerance = in.number<double>("/options/tolerance");

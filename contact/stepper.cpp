@@ -136,6 +136,8 @@ std::string StepOptions::validate() const {
     msg << "threads must be >= 0 (0: OMP_NUM_THREADS if set, else 1; got " << threads << ")";
   else if (fallback_max_iterations < 1)
     msg << "fallback_max_iterations must be >= 1 (got " << fallback_max_iterations << ")";
+  else if (fallback_try_iterations < 1)
+    msg << "fallback_try_iterations must be >= 1 (got " << fallback_try_iterations << ")";
   else if (fallback_after < 0)
     msg << "fallback_after must be >= 0 iterations (0: the fallback only at solver_options.max_iterations; got "
         << fallback_after << ")";
@@ -277,7 +279,7 @@ bool Simulation::try_fallback(int iteration, double error, const Vector& r) {
   // Factors only (W not assembled): a backend that needs W gets it assembled here (the
   // first backend sweeps on the factors and does not read W).
   if (problem_.W.size() == 0 && !fallback_entry_->uses_factors) local_problem();
-  const SolverReport second = fallback_->solve(problem_, fallback_options_, r, fallback_solution_);
+  const SolverReport second = fallback_->solve(problem_, try_options_, r, fallback_solution_);
   if (!report.fallback) report.first_error = error;
   report.fallback = true;
   report.fallback_iterations += second.iterations;
@@ -331,6 +333,8 @@ void Simulation::choose_solver() {
   solve_options_.threads = options_.threads;
   fallback_options_ = solve_options_;
   fallback_options_.max_iterations = options_.fallback_max_iterations;
+  try_options_ = solve_options_;
+  try_options_.max_iterations = options_.fallback_try_iterations;
   first_options_ = solve_options_;
 }
 

@@ -129,6 +129,7 @@ struct StepOptions {
   // the fallback saves (docs/engine.md, hybrid policy). Where `solver` ends above the
   // tolerance, the fallback has its try at the end as without fallback_after.
   int fallback_after = 0;                         // iterations of `solver`, >= 0
+  int fallback_try_iterations = 20;               // the cap of each of those tries, >= 1
   FrictionTable friction;
   bool shortcuts = true;                          // take the scene's shortcuts (see the file comment)
   // W = H^T M^-1 H is assembled every step for a backend that reads it. A backend that
@@ -312,6 +313,7 @@ class Simulation {
   Solution solution_;
   SolverOptions solve_options_;        // options_.solver_options with the step's threads
   SolverOptions fallback_options_;     // solve_options_ with fallback_max_iterations
+  SolverOptions try_options_;          // solve_options_ with fallback_try_iterations
   SolverOptions first_options_;        // solve_options_, with on_evaluation set for the step's probes
   // The fallback's tries during the first backend's solve (StepOptions::fallback_after):
   struct Probe {

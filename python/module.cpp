@@ -443,6 +443,8 @@ PYBIND11_MODULE(_nscd, m) {
       .def_readwrite("fallback_after", &StepOptions::fallback_after,
                      "a fallback try every this many iterations of `solver`, which goes on undisturbed (0: only at its cap)")
       .def_readwrite("fallback_max_iterations", &StepOptions::fallback_max_iterations)
+      .def_readwrite("fallback_try_iterations", &StepOptions::fallback_try_iterations,
+                     "the cap of each try every fallback_after iterations")
       .def_readwrite("shortcuts", &StepOptions::shortcuts)
       .def("set_friction", [](StepOptions& o, int a, int b, double mu) { o.friction.set(a, b, mu); },
            py::arg("group_a"), py::arg("group_b"), py::arg("mu"))

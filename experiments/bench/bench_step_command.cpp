@@ -52,7 +52,8 @@ const std::vector<cli::OptionSpec>& bench_step_options() {
       {"per-step", true, "with --from: write each timed step's contacts, sweeps, error and seconds as CSV", "FILE.csv"},
       {"fallback", true, "with --from: the hybrid policy's second backend (StepOptions::fallback_solver; default: the run's, none: off)", "NAME"},
       {"fallback-after", true, "with --from: try the fallback every N iterations of the first backend, which goes on undisturbed (StepOptions::fallback_after; default: the run's, 0: only at the cap)", "N"},
-      {"fallback-max-iterations", true, "with --from: the fallback's cap (StepOptions::fallback_max_iterations; default: the run's)", "N"},
+      {"fallback-max-iterations", true, "with --from: the fallback's cap where the first backend ends above the tolerance (StepOptions::fallback_max_iterations; default: the run's)", "N"},
+      {"fallback-try-iterations", true, "with --from: the cap of each try every --fallback-after iterations (StepOptions::fallback_try_iterations; default: the run's)", "N"},
       {"dump-steps", true, "with --from: write these shear steps' local problems (1-based) as RUN/dumps/shear_step_N.hdf5 (NAME_step_N.hdf5 with --snapshot)", "N,..."},
       {"dump-unconverged", true, "with --from: also write the first K other timed steps that end above the tolerance (at the sweep cap), named as --dump-steps (default " + std::to_string(d.dump_unconverged) + ")", "K"},
       {"threads", true, "thread counts to time, each from the same start (0 = OMP_NUM_THREADS if set, else 1; default " + joined(d.threads) + "); with more than one, the speed-up per phase over the first and whether the steps gave the same bits", "N,..."},
@@ -86,7 +87,7 @@ std::vector<int> integer_list(const cli::Arguments& args, const std::string& opt
 void check_from_flags(const cli::Arguments& args) {
   const bool from = args.has("from");
   for (const char* o : {"dump-steps", "dump-unconverged", "dump-form", "per-step", "fallback", "fallback-after",
-                        "fallback-max-iterations", "snapshot"})
+                        "fallback-max-iterations", "fallback-try-iterations", "snapshot"})
     if (args.has(o) && !from) throw cli::UsageError(std::string("option --") + o + ": needs --from");
   if (from)
     for (const char* o : {"particles", "eta", "settle", "solver"})
@@ -123,6 +124,7 @@ void read_shear_flags(const cli::Arguments& args, Settings& s) {
   }
   if (args.has("fallback-after")) s.fallback_after = args.integer("fallback-after", 0, 0);
   if (args.has("fallback-max-iterations")) s.fallback_max_iterations = args.integer("fallback-max-iterations", 1, 1);
+  if (args.has("fallback-try-iterations")) s.fallback_try_iterations = args.integer("fallback-try-iterations", 1, 1);
   s.dump_steps = integer_list(args, "dump-steps", s.dump_steps, 1, kMaxInteger, "a step number >= 1");
   s.dump_unconverged = args.integer("dump-unconverged", s.dump_unconverged, 0);
   const std::string form = args.text("dump-form", s.dump_global ? "global" : "local");

@@ -44,6 +44,7 @@ StepOptions shear_step_options(StepOptions o, const Settings& s, const cli::Argu
   if (s.fallback) o.fallback_solver = *s.fallback;
   if (s.fallback_after) o.fallback_after = *s.fallback_after;
   if (s.fallback_max_iterations) o.fallback_max_iterations = *s.fallback_max_iterations;
+  if (s.fallback_try_iterations) o.fallback_try_iterations = *s.fallback_try_iterations;
   if (args.has("tol")) o.solver_options.tolerance = s.tolerance;
   o.threads = threads;
   if (std::string why = o.solver_options.validate(); !why.empty()) throw cli::UsageError(why);

@@ -56,17 +56,20 @@ const std::vector<BiaxialPreset>& biaxial_presets() {
     small.tolerance = 3e-5;
     small.shear_ramp_steps = 20;
     // The hybrid policy (StepOptions::fallback_after): every 500 sweeps of a step nsgs has
-    // not finished, 20 pg iterations from nsgs' iterate while nsgs goes on. The steps nsgs
-    // takes thousands of sweeps over are mostly nsgs cycling a few contacts just above the
-    // tolerance, which pg ends in a few iterations (docs/engine.md); the steps nsgs
-    // finishes in fewer than 500 sweeps (nearly all) are untouched.
+    // not finished, 20 pg iterations from nsgs' iterate while nsgs goes on, and 2000 where
+    // nsgs ends at its cap. The steps nsgs takes thousands of sweeps over are mostly nsgs
+    // cycling a few contacts just above the tolerance, which pg ends in a few iterations
+    // (docs/engine.md); the steps nsgs finishes in fewer than 500 sweeps (nearly all) are
+    // untouched.
     small.fallback_solver = "pg";
     small.fallback_after = 500;
-    small.fallback_max_iterations = 20;
+    small.fallback_try_iterations = 20;
+    small.fallback_max_iterations = 2000;
     BiaxialParameters paper = small;
     paper.fallback_solver = "none";  // not measured at 13000 particles and tol 1e-4
     paper.fallback_after = 0;
     paper.fallback_max_iterations = 200;
+    paper.fallback_try_iterations = 20;
     paper.preset = "paper";
     paper.particles = 13000;
     paper.anderson_memory = 0;  // plain sweeps are faster at this size (BiaxialParameters)
@@ -128,6 +131,7 @@ BiaxialParameters BiaxialParameters::from_config(Config& c) {
   p.fallback_solver = c.text("fallback_solver", p.fallback_solver);
   p.fallback_after = c.integer("fallback_after", p.fallback_after);
   p.fallback_max_iterations = c.integer("fallback_max_iterations", p.fallback_max_iterations);
+  p.fallback_try_iterations = c.integer("fallback_try_iterations", p.fallback_try_iterations);
   p.tolerance = c.real("tolerance", p.tolerance);
   p.max_iterations = c.integer("max_iterations", p.max_iterations);
   p.anderson_memory = c.integer("anderson_memory", p.anderson_memory);
@@ -187,6 +191,7 @@ std::string BiaxialParameters::validate() const {
   else if (max_iterations < 1) m << "max_iterations must be >= 1";
   else if (fallback_after < 0) m << "fallback_after must be >= 0 (0: the fallback only at max_iterations; got " << fallback_after << ")";
   else if (fallback_max_iterations < 1) m << "fallback_max_iterations must be >= 1 (got " << fallback_max_iterations << ")";
+  else if (fallback_try_iterations < 1) m << "fallback_try_iterations must be >= 1 (got " << fallback_try_iterations << ")";
   else if (shear_ramp_steps < 0) m << "shear_ramp_steps must be >= 0 (got " << shear_ramp_steps << ")";
   else if (anderson_memory < 0) m << "anderson_memory must be >= 0 (got " << anderson_memory << ")";
   else if (threads < 0) m << "threads must be >= 0 (0: OMP_NUM_THREADS if set, else 1; got " << threads << ")";
@@ -295,6 +300,7 @@ StepOptions biaxial_step_options(const BiaxialParameters& p) {
   o.fallback_solver = p.fallback_solver == "none" ? std::string() : p.fallback_solver;
   o.fallback_after = p.fallback_after;
   o.fallback_max_iterations = p.fallback_max_iterations;
+  o.fallback_try_iterations = p.fallback_try_iterations;
   o.solver_options.tolerance = p.tolerance;
   o.solver_options.max_iterations = p.max_iterations;
   o.solver_options.nsgs.anderson_memory = p.anderson_memory;

@@ -55,7 +55,8 @@ struct BiaxialParameters {
   // ends above the tolerance; "none": no fallback.
   std::string fallback_solver = "none";
   int fallback_after = 0;              // a fallback try every this many iterations of `solver` (StepOptions::fallback_after; 0: only at max_iterations)
-  int fallback_max_iterations = 200;   // the fallback's cap (StepOptions::fallback_max_iterations)
+  int fallback_max_iterations = 200;   // the fallback's cap at the end (StepOptions::fallback_max_iterations)
+  int fallback_try_iterations = 20;    // the cap of each try during `solver`'s solve (StepOptions::fallback_try_iterations)
   double tolerance = 1e-4;             // err of formulation.md §4 per step
   // Sweeps per step at most. With the projection, the steps that end at a 2000-sweep cap
   // end just above the tolerance (1.0-1.6e-4): 20000 lets them finish, and the run then

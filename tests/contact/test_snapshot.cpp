@@ -124,6 +124,7 @@ TEST_CASE("a snapshot round-trips state, contacts, options, history and metadata
   options.fallback_solver = "pg";
   options.fallback_after = 40;
   options.fallback_max_iterations = 7;
+  options.fallback_try_iterations = 3;
   options.friction.set(2, 2, 0.7);
   Bodies bodies = mixed_packing();
   bodies.control[1][0] = DofControl::free;
@@ -185,6 +186,7 @@ TEST_CASE("a snapshot round-trips state, contacts, options, history and metadata
   CHECK(o.fallback_solver == "pg");
   CHECK(o.fallback_after == 40);
   CHECK(o.fallback_max_iterations == 7);
+  CHECK(o.fallback_try_iterations == 3);
   CHECK(o.solver_options.record_history == false);
   CHECK(o.friction.groups == 3);
   CHECK(o.friction.mu == options.friction.mu);

@@ -486,7 +486,8 @@ TEST_CASE("fallback_after tries the fallback every N iterations without disturbi
   options.solver_options.max_iterations = 5000;
   options.fallback_solver = "pg";
   options.fallback_after = 5;            // a pg try every 5 sweeps of nsgs
-  options.fallback_max_iterations = 1;   // one pg iteration rarely finishes: nsgs goes on
+  options.fallback_try_iterations = 1;   // one pg iteration rarely finishes: nsgs goes on
+  options.fallback_max_iterations = 1;
   Simulation sim(falling_packing(4, 3, R, true), options);
   StepOptions alone = options;
   alone.fallback_solver.clear();
