@@ -55,15 +55,17 @@ const std::vector<BiaxialPreset>& biaxial_presets() {
     small.inertia_number = 1.25e-4;
     small.tolerance = 3e-5;
     small.shear_ramp_steps = 20;
-    // The hybrid policy (StepOptions::fallback_after): every 500 sweeps of a step nsgs has
-    // not finished, 20 pg iterations from nsgs' iterate while nsgs goes on, and 2000 where
-    // nsgs ends at its cap. The steps nsgs takes thousands of sweeps over are mostly nsgs
-    // cycling a few contacts just above the tolerance, which pg ends in a few iterations
-    // (docs/engine.md); the steps nsgs finishes in fewer than 500 sweeps (nearly all) are
-    // untouched.
+    // The hybrid policy (StepOptions::fallback_after): every 5000 sweeps of a step nsgs has
+    // not finished, up to 2000 pg iterations from nsgs' iterate while nsgs goes on, and
+    // 2000 more where nsgs ends at its cap. The residual state's rare cap hits are nsgs
+    // cycling a few contacts just above the tolerance, which pg ends (docs/engine.md); the
+    // steps nsgs finishes in fewer sweeps (nearly all) are untouched. Tries every 500
+    // sweeps take fewer iterations on the same problems, but on a whole run (eta 0.7) they
+    // left 3 steps unconverged and cost 19 % more: pg's solutions, taken on many more
+    // steps, are worse warm starts for the next steps (docs/engine.md).
     small.fallback_solver = "pg";
-    small.fallback_after = 500;
-    small.fallback_try_iterations = 20;
+    small.fallback_after = 5000;
+    small.fallback_try_iterations = 2000;
     small.fallback_max_iterations = 2000;
     BiaxialParameters paper = small;
     paper.fallback_solver = "none";  // not measured at 13000 particles and tol 1e-4

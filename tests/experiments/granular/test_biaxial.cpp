@@ -451,16 +451,16 @@ TEST_CASE("the presets' solver settings: Anderson mixing for quick and small, pl
   CHECK(BiaxialParameters::from_config(overridden).anderson_memory == 5);
 }
 
-TEST_CASE("the presets' hybrid policy: pg tries every 500 sweeps for small and none for quick and paper", "[biaxial]") {
+TEST_CASE("the presets' hybrid policy: pg tries every 5000 sweeps for small and none for quick and paper", "[biaxial]") {
   const std::string preset = GENERATE(as<std::string>{}, "quick", "small", "paper");
   Config c;
   c.set_from_argument("preset=" + preset);
   const BiaxialParameters p = BiaxialParameters::from_config(c);
   const StepOptions o = biaxial_step_options(p);
   CHECK(o.fallback_solver == (preset == "small" ? "pg" : ""));
-  CHECK(o.fallback_after == (preset == "small" ? 500 : 0));
+  CHECK(o.fallback_after == (preset == "small" ? 5000 : 0));
   CHECK(o.fallback_max_iterations == (preset == "small" ? 2000 : 200));
-  CHECK(o.fallback_try_iterations == 20);
+  CHECK(o.fallback_try_iterations == (preset == "small" ? 2000 : 20));
   CHECK(o.validate().empty());
   CHECK_THAT(c.to_toml(), Catch::Matchers::Contains("fallback_after = " + std::to_string(p.fallback_after)));
   for (const char* bad : {"fallback_after=-1", "fallback_max_iterations=0", "fallback_try_iterations=0"}) {
