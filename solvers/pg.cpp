@@ -80,10 +80,9 @@ struct PgSetup {
         pg.power_iterations != power_iterations || A.outerSize() + 1 != static_cast<Eigen::Index>(outer.size()) ||
         A.nonZeros() != static_cast<Eigen::Index>(values.size()) || p.mu.size() != mu.size())
       return false;
-    const auto n = static_cast<std::size_t>(A.nonZeros());
     return std::equal(outer.begin(), outer.end(), A.outerIndexPtr()) &&
            std::equal(inner.begin(), inner.end(), A.innerIndexPtr()) &&
-           std::equal(values.begin(), values.end(), A.valuePtr()) && n == values.size() && p.mu == mu;
+           std::equal(values.begin(), values.end(), A.valuePtr()) && p.mu == mu;
   }
 };
 
