@@ -242,15 +242,20 @@ void Simulation::set_options(const StepOptions& options) {
   choose_solver();
 }
 
+// Factors only (W not assembled: the first backend sweeps on the factors and does not read
+// W): a fallback that needs W gets it assembled here, once per step.
+void Simulation::assemble_for_fallback() {
+  if (problem_.W.size() == 0 && !fallback_entry_->uses_factors) local_problem();
+}
+
 // The hybrid policy (StepOptions::fallback_solver): the second backend from the first
 // one's iterate (solution_) when that one stopped above the tolerance; the lower error
-// wins. Returns false when the fallback did not run (none, or it does not take the problem).
-bool Simulation::run_fallback(StepReport& report, int d, int nc) {
+// wins. Nothing when there is no fallback or it does not take the problem.
+void Simulation::run_fallback(StepReport& report, int d, int nc) {
   if (fallback_ == nullptr || report.solver.converged() || report.solver.status == SolverStatus::invalid_input ||
       !unsupported_reason(*fallback_entry_, d, nc).empty())
-    return false;
-  // Factors only (W not assembled): a backend that needs W gets it assembled here.
-  if (problem_.W.size() == 0 && !fallback_entry_->uses_factors) local_problem();
+    return;
+  assemble_for_fallback();
   const bool usable = solution_.r.size() == d * nc && solution_.r.allFinite();
   // From the first backend's iterate (the step's own warm start stays for dump_step).
   const SolverReport second = usable ? fallback_->solve(problem_, fallback_options_, solution_.r, fallback_solution_)
@@ -265,7 +270,6 @@ bool Simulation::run_fallback(StepReport& report, int d, int nc) {
     report.solver.message += " (fallback after " + std::to_string(report.first_iterations) + " iterations of " +
                              entry_->name + ")";
   }
-  return true;
 }
 
 // One of the fallback's tries during the first backend's solve (SolverOptions::on_evaluation,
@@ -276,9 +280,7 @@ bool Simulation::try_fallback(int iteration, double error, const Vector& r) {
   const int every = options_.fallback_after;
   probe_.next = (iteration / every + 1) * every;
   StepReport& report = *probe_.report;
-  // Factors only (W not assembled): a backend that needs W gets it assembled here (the
-  // first backend sweeps on the factors and does not read W).
-  if (problem_.W.size() == 0 && !fallback_entry_->uses_factors) local_problem();
+  assemble_for_fallback();
   const SolverReport second = fallback_->solve(problem_, try_options_, r, fallback_solution_);
   if (!report.fallback) report.first_error = error;
   report.fallback = true;

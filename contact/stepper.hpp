@@ -119,7 +119,8 @@ struct StepOptions {
   // tolerance (its iteration cap, a stall, its time limit); the step keeps whichever
   // iterate has the lower error (StepReport::fallback says it ran). Empty: none.
   std::string fallback_solver;
-  int fallback_max_iterations = 200;              // the fallback's cap (for ipm: Newton steps), >= 1
+  int fallback_max_iterations = 200;              // the fallback's cap where `solver` ended above the
+                                                  // tolerance (for ipm: Newton steps), >= 1
   // With a fallback: every fallback_after iterations of `solver` (0: only at its cap), the
   // fallback is tried from `solver`'s current iterate while `solver` goes on undisturbed
   // (SolverOptions::on_evaluation, at the first error evaluation at or past each multiple);
@@ -260,7 +261,8 @@ class Simulation {
 
  private:
   void choose_solver();
-  bool run_fallback(StepReport& report, int d, int nc);
+  void assemble_for_fallback();
+  void run_fallback(StepReport& report, int d, int nc);
   void solve_step(StepReport& report, int d, int nc);
   StepReport advance();
   void select_unknowns(bool drop_rotations);
