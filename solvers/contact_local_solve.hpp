@@ -55,7 +55,7 @@ inline void local_velocity(const double* A, const double* b, const double* r, do
 // 2D exact local solve. Writes r (2). Returns true when an exact case was found;
 // false when A is degenerate and no case is consistent (r then holds the candidate
 // of smallest local residual).
-inline bool contact_local_solve_2d(const double* A, const double* b, double mu, double* r) {
+[[gnu::noinline]] inline bool contact_local_solve_2d(const double* A, const double* b, double mu, double* r) {
   const double a_nn = A[0], a_nt = A[1], a_tn = A[2], a_tt = A[3];
   const double bn = b[0], bt = b[1];
   // Separation.
@@ -169,8 +169,9 @@ inline LocalSolve2dFactors local_solve_2d_factors(const double* A, double mu) {
 // contact_local_solve_2d with the factors above (of the same A and mu): the same cases
 // in the same order, with products by the precomputed inverses in place of the
 // divisions (equal to round-off). The rare inconsistent case falls back to
-// contact_local_solve_2d's search.
-inline bool contact_local_solve_2d(const LocalSolve2dFactors& f, const double* A, const double* b, double mu,
+// contact_local_solve_2d's search. Forced inline (and that search kept out of line):
+// left to GCC's heuristics it was a call per nsgs update, 15-18 % of the engine's time.
+[[gnu::always_inline]] inline bool contact_local_solve_2d(const LocalSolve2dFactors& f, const double* A, const double* b, double mu,
                                    double* r) {
   const double bn = b[0], bt = b[1];
   if (bn >= 0.0) {

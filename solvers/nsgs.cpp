@@ -782,8 +782,9 @@ struct NsgsWork {
   // every revisit_every-th sweep). ||W_aa dr_a||^2 is added to `change` (change_sq,
   // or a block's partial sum in the coloured sweep). Touches only contact a's entries
   // of r and zero_updates and (through op) its DOFs of v: contacts of one colour may
-  // be updated at the same time.
-  void update_counting(int a, double* r, double& change) {
+  // be updated at the same time. Forced inline, as update() below: GCC kept both out
+  // of line, a call per contact update in the sweep.
+  [[gnu::always_inline]] void update_counting(int a, double* r, double& change) {
     if constexpr (D == 2) {
       if (pair_role != nullptr && pair_role[a] != -1) {
         // The first contact of a pair updates both (its skip counter counts the updates
@@ -846,7 +847,7 @@ struct NsgsWork {
   }
 
   // One contact update (the formula in the file comment).
-  void update(int a, double* r, double& change) {
+  [[gnu::always_inline]] void update(int a, double* r, double& change) {
     double b[D];
     op.local_free_velocity(a, q, r, b);
     const double* A = op.diagonal_block(a);
