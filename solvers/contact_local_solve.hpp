@@ -170,7 +170,8 @@ inline LocalSolve2dFactors local_solve_2d_factors(const double* A, double mu) {
 // in the same order, with products by the precomputed inverses in place of the
 // divisions (equal to round-off). The rare inconsistent case falls back to
 // contact_local_solve_2d's search. Forced inline (and that search kept out of line):
-// left to GCC's heuristics it was a call per nsgs update, 15-18 % of the engine's time.
+// left to GCC's heuristics it was a call per nsgs update; inlined, the engine's shear
+// steps run 10-20 % faster (docs/results/engine.md, the sweep kernels).
 [[gnu::always_inline]] inline bool contact_local_solve_2d(const LocalSolve2dFactors& f, const double* A, const double* b, double mu,
                                    double* r) {
   const double bn = b[0], bt = b[1];
