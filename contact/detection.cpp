@@ -117,6 +117,22 @@ class NarrowPhase {
     }
   }
 
+  // True when the cores of i and j are closer than R'_i + R'_j + limit (the test's first
+  // two filters, with `limit` for the alert distance): the Verlet list's criterion.
+  bool near(int i, int j, double limit) const {
+    const CoreSegment a = segment(i), b = segment(j);
+    const double radius_i = bodies_.radius[i], radius_j = bodies_.radius[j];
+    const double reach = radius_i + radius_j + limit;
+    const double rx = a.cx - b.cx, ry = a.cy - b.cy;
+    const double along = rx * b.ux + ry * b.uy;
+    const double across = ry * b.ux - rx * b.uy;
+    if (std::abs(across) >= a.half_length + reach || std::abs(along) >= a.half_length + b.half_length + reach)
+      return false;
+    const auto [s, t] = closest_segment_parameters(a, b);
+    const double dx = a.cx + s * a.ux - (b.cx + t * b.ux), dy = a.cy + s * a.uy - (b.cy + t * b.uy);
+    return std::sqrt(dx * dx + dy * dy) - radius_i - radius_j < limit;
+  }
+
  private:
   // A cap-against-core candidate: the points p (on i's core) and q (on j's core).
   struct Candidate {
@@ -180,19 +196,92 @@ class NarrowPhase {
 
 }  // namespace
 
+// The Verlet list (DetectionOptions::verlet_skin = s > 0). At a rebuild the grid lists
+// every pair whose core gap is below a_0 + s (a_0: that call's alert distance). A point
+// of body k's core moves, since then, by at most D_k = |c_k - c_k0| + h_k |theta_k -
+// theta_k0| (|u(theta) - u(theta_0)| <= |theta - theta_0|), so a pair's core gap fell by
+// at most D_i + D_j <= D_(1) + D_(2), the two largest. A pair left off the list is then
+// still above a_0 + s - D_(1) - D_(2); while that is at least the alert distance a of
+// the call, no contact can be missed. Otherwise (or when a body was added, or a shape
+// or the skin changed) the list is rebuilt. Each call tests the listed pairs in the
+// grid's order (i, then j increasing) with the same narrow phase: the contacts and
+// their order are those of the grid, bit for bit.
 void ContactDetector::detect(const Bodies& bodies, const DetectionOptions& options, Contacts& out, int threads) {
   out.clear();
+  const long long rebuilds = rebuilds_;
   stats_ = {};
   const int n = bodies.size();
   axis_x_.resize(n);
   axis_y_.resize(n);
-  particles_.clear();
-  walls_.clear();
-  double largest = 0.0;  // largest particle diameter 2 (h + R')
-  double xmin = std::numeric_limits<double>::infinity(), xmax = -xmin, ymin = xmin, ymax = -xmin;
   for (int k = 0; k < n; ++k) {
     axis_x_[k] = std::cos(bodies.theta[k]);
     axis_y_[k] = std::sin(bodies.theta[k]);
+  }
+  threads = thread_count(threads);
+  if (options.verlet_skin > 0.0 && list_holds(bodies, options)) {
+    stats_.cells_x = last_cells_x_;
+    stats_.cells_y = last_cells_y_;
+    stats_.listed_pairs = static_cast<long long>(near_items_.size());
+    stats_.rebuilds = rebuilds;
+    test_listed(bodies, options, out, threads);
+    return;
+  }
+  rebuilds_ = rebuilds + 1;
+  stats_.rebuilds = rebuilds_;
+  stats_.list_rebuilt = true;
+  list_valid_ = false;
+  grid_pass(bodies, options, out, threads);
+  last_cells_x_ = stats_.cells_x;
+  last_cells_y_ = stats_.cells_y;
+  if (!(options.verlet_skin > 0.0)) return;
+  // Record the list's reference state, then test its pairs for this call.
+  list_valid_ = true;
+  list_reach_ = options.alert_distance + options.verlet_skin;
+  list_skin_ = options.verlet_skin;
+  list_x_ = bodies.x;
+  list_y_ = bodies.y;
+  list_theta_ = bodies.theta;
+  list_radius_ = bodies.radius;
+  list_half_length_ = bodies.half_length;
+  list_shape_ = bodies.shape;
+  stats_.listed_pairs = static_cast<long long>(near_items_.size());
+  test_listed(bodies, options, out, threads);
+}
+
+bool ContactDetector::list_holds(const Bodies& bodies, const DetectionOptions& options) const {
+  const int n = bodies.size();
+  if (!list_valid_ || options.verlet_skin != list_skin_ || static_cast<int>(list_x_.size()) != n) return false;
+  double largest = 0.0, second = 0.0;  // the two largest core displacements D_k (m)
+  double size = 0.0;                   // a length scale of the scene for the rounding margin
+  for (int k = 0; k < n; ++k) {
+    if (bodies.shape[k] != list_shape_[k] || bodies.radius[k] != list_radius_[k] ||
+        bodies.half_length[k] != list_half_length_[k])
+      return false;
+    const double dx = bodies.x[k] - list_x_[k], dy = bodies.y[k] - list_y_[k];
+    const double moved = std::sqrt(dx * dx + dy * dy) + bodies.half_length[k] * std::abs(bodies.theta[k] - list_theta_[k]);
+    if (!(moved <= std::numeric_limits<double>::max())) return false;  // NaN or infinite
+    if (moved > largest) {
+      second = largest;
+      largest = moved;
+    } else if (moved > second) {
+      second = moved;
+    }
+    size = std::max(size, std::abs(bodies.x[k]) + std::abs(bodies.y[k]) + bodies.half_length[k] + bodies.radius[k]);
+  }
+  // The computed gaps carry rounding errors of a few ulps of the coordinates: a margin of
+  // 1e-12 of the scene's size keeps the bound rigorous.
+  return options.alert_distance + largest + second <= list_reach_ - 1e-12 * size;
+}
+
+void ContactDetector::grid_pass(const Bodies& bodies, const DetectionOptions& options, Contacts& out, int threads) {
+  const int n = bodies.size();
+  const double skin = options.verlet_skin > 0.0 ? options.verlet_skin : 0.0;
+  particles_.clear();
+  walls_.clear();
+  near_items_.clear();
+  double largest = 0.0;  // largest particle diameter 2 (h + R')
+  double xmin = std::numeric_limits<double>::infinity(), xmax = -xmin, ymin = xmin, ymax = -xmin;
+  for (int k = 0; k < n; ++k) {
     if (bodies.shape[k] == ShapeKind::wall) {
       walls_.push_back(k);
       continue;
@@ -205,14 +294,16 @@ void ContactDetector::detect(const Bodies& bodies, const DetectionOptions& optio
     ymax = std::max(ymax, bodies.y[k]);
   }
   const int np = static_cast<int>(particles_.size());
+  near_start_.assign(np + 1, 0);
+  near_count_.assign(np, 0);
   if (np == 0) return;
 
-  // Cells of the largest interaction range (plus a margin against rounding at cell
-  // borders), so that interacting centres lie in neighbouring cells; enlarged if needed
-  // so that the grid over the centres' bounding box has at most 4 N cells.
+  // Cells of the largest interaction range (plus the skin, and a margin against rounding
+  // at cell borders), so that interacting centres lie in neighbouring cells; enlarged if
+  // needed so that the grid over the centres' bounding box has at most 4 N cells.
   const double span_x = xmax - xmin, span_y = ymax - ymin;
   const double cells_per_side = std::floor(2.0 * std::sqrt(static_cast<double>(np))) - 1.0;  // (k + 1)^2 <= 4 N
-  double cell = std::max((largest + options.alert_distance) * (1.0 + 1e-9), std::max(span_x, span_y) / cells_per_side);
+  double cell = std::max((largest + options.alert_distance + skin) * (1.0 + 1e-9), std::max(span_x, span_y) / cells_per_side);
   if (!(cell > 0.0)) cell = 1.0;  // point particles at one location: any size will do
   const int nx = static_cast<int>(span_x / cell) + 1, ny = static_cast<int>(span_y / cell) + 1;
   stats_.cells_x = nx;
@@ -234,10 +325,13 @@ void ContactDetector::detect(const Bodies& bodies, const DetectionOptions& optio
   cell_start_[0] = 0;
 
   // The partners of particle p (higher-index particles of the 3 x 3 cells around its
-  // own, then the walls, in increasing index) through the narrow phase.
+  // own, then the walls, in increasing index): through the narrow phase without a skin,
+  // else those nearer than alert + skin onto the list.
   const int* cell_start = cell_start_.data();
   const int* cell_items = cell_items_.data();
-  const auto scan = [&](int p, std::vector<int>& partners, NarrowPhase& narrow, long long& pairs) {
+  const double list_limit = options.alert_distance + skin;
+  const auto scan = [&](int p, std::vector<int>& partners, NarrowPhase& narrow, long long& pairs,
+                        std::vector<int>& listed) {
     const int i = particles_[p];
     const int cx = body_cell_[p] % nx, cy = body_cell_[p] / nx;
     const int x_lo = std::max(cx - 1, 0), x_hi = std::min(cx + 1, nx - 1);
@@ -251,24 +345,73 @@ void ContactDetector::detect(const Bodies& bodies, const DetectionOptions& optio
     }
     partners.insert(partners.end(), walls_.begin(), walls_.end());
     std::sort(partners.begin(), partners.end());
+    if (skin > 0.0) {
+      // Every near pair is listed, imposed or not (controls may change before a rebuild);
+      // test_listed skips the imposed ones.
+      const std::size_t before = listed.size();
+      for (const int j : partners)
+        if (narrow.near(i, j, list_limit)) listed.push_back(j);
+      near_count_[p] = static_cast<int>(listed.size() - before);
+      return;
+    }
     for (const int j : partners) {
       if (both_imposed(bodies, i, j)) continue;
       ++pairs;
       narrow.test(i, j);
     }
   };
-  threads = thread_count(threads);
   const int chunks = threads > 1 && np >= 1024 ? threads : 1;
   if (chunks == 1) {
     NarrowPhase narrow(bodies, axis_x_.data(), axis_y_.data(), options, out);
-    for (int p = 0; p < np; ++p) scan(p, partners_, narrow, stats_.candidate_pairs);
+    for (int p = 0; p < np; ++p) scan(p, partners_, narrow, stats_.candidate_pairs, near_items_);
+  } else {
+    // In parallel: chunk t takes the particles [np t / chunks, np (t + 1) / chunks) into its
+    // own lists; they are appended in chunk order, so the contacts and the list are those of
+    // the serial loop, in its order, for any number of chunks.
+    chunk_contacts_.resize(chunks);
+    chunk_partners_.resize(chunks);
+    chunk_near_.resize(chunks);
+    chunk_pairs_.assign(chunks, 0);
+#pragma omp parallel for schedule(static, 1) num_threads(chunks)
+    for (int t = 0; t < chunks; ++t) {
+      Contacts& found = chunk_contacts_[t];
+      found.clear();
+      chunk_near_[t].clear();
+      NarrowPhase narrow(bodies, axis_x_.data(), axis_y_.data(), options, found);
+      const int begin = static_cast<int>(static_cast<long long>(np) * t / chunks);
+      const int end = static_cast<int>(static_cast<long long>(np) * (t + 1) / chunks);
+      for (int p = begin; p < end; ++p) scan(p, chunk_partners_[t], narrow, chunk_pairs_[t], chunk_near_[t]);
+    }
+    if (skin > 0.0)
+      for (int t = 0; t < chunks; ++t) near_items_.insert(near_items_.end(), chunk_near_[t].begin(), chunk_near_[t].end());
+    else
+      append_chunks(chunks, out);
+  }
+  if (skin > 0.0)
+    for (int p = 0; p < np; ++p) near_start_[p + 1] = near_start_[p] + near_count_[p];
+}
+
+void ContactDetector::test_listed(const Bodies& bodies, const DetectionOptions& options, Contacts& out, int threads) {
+  const int np = static_cast<int>(particles_.size());
+  if (np == 0) return;
+  const int* start = near_start_.data();
+  const int* items = near_items_.data();
+  const auto scan = [&](int p, NarrowPhase& narrow, long long& pairs) {
+    const int i = particles_[p];
+    for (int q = start[p]; q < start[p + 1]; ++q) {
+      const int j = items[q];
+      if (both_imposed(bodies, i, j)) continue;
+      ++pairs;
+      narrow.test(i, j);
+    }
+  };
+  const int chunks = threads > 1 && np >= 1024 ? threads : 1;
+  if (chunks == 1) {
+    NarrowPhase narrow(bodies, axis_x_.data(), axis_y_.data(), options, out);
+    for (int p = 0; p < np; ++p) scan(p, narrow, stats_.candidate_pairs);
     return;
   }
-  // In parallel: chunk t takes the particles [np t / chunks, np (t + 1) / chunks) into its
-  // own list; the lists are appended in chunk order (group indices shifted), so the
-  // contacts are those of the serial loop, in its order, for any number of chunks.
   chunk_contacts_.resize(chunks);
-  chunk_partners_.resize(chunks);
   chunk_pairs_.assign(chunks, 0);
 #pragma omp parallel for schedule(static, 1) num_threads(chunks)
   for (int t = 0; t < chunks; ++t) {
@@ -277,8 +420,12 @@ void ContactDetector::detect(const Bodies& bodies, const DetectionOptions& optio
     NarrowPhase narrow(bodies, axis_x_.data(), axis_y_.data(), options, found);
     const int begin = static_cast<int>(static_cast<long long>(np) * t / chunks);
     const int end = static_cast<int>(static_cast<long long>(np) * (t + 1) / chunks);
-    for (int p = begin; p < end; ++p) scan(p, chunk_partners_[t], narrow, chunk_pairs_[t]);
+    for (int p = begin; p < end; ++p) scan(p, narrow, chunk_pairs_[t]);
   }
+  append_chunks(chunks, out);
+}
+
+void ContactDetector::append_chunks(int chunks, Contacts& out) {
   for (int t = 0; t < chunks; ++t) {
     const Contacts& found = chunk_contacts_[t];
     const int offset = out.size();

@@ -2,6 +2,10 @@
 // Contact detection between disks, rounded-cap rectangles and walls (formulation.md
 // §6, paper section II.B). Broad phase: a uniform cell grid sized by the largest
 // particle (walls are tested against every particle, they are few), O(N) per call.
+// With a Verlet skin (DetectionOptions::verlet_skin > 0) the broad phase is not redone
+// every call: it lists the pairs whose core gap is below alert + skin, and later calls
+// test only those pairs while the list provably holds every pair that can be in contact
+// (see ContactDetector::detect). The contacts are the same, bit for bit, with or without.
 // Narrow phase on core segments: closest points between two segments, gap =
 // distance - R'_i - R'_j; side-side pairs (parallel within `parallel_tolerance` with
 // overlapping projections) give two point contacts at the ends of the overlap,
@@ -41,11 +45,17 @@ namespace nscd {
 struct DetectionOptions {
   double alert_distance = 0.0;        // m: pairs whose gap is below this become contacts (>= 0)
   double parallel_tolerance = 1e-3;   // rad, in [0, pi/2): sides at most this far from parallel are side-side
+  // m, >= 0: the Verlet list's margin. 0: the grid every call. A larger skin lists more
+  // pairs (more narrow-phase tests per call) and lasts more calls before a rebuild.
+  double verlet_skin = 0.0;
 };
 
 struct DetectionStats {
   long long candidate_pairs = 0;  // pairs the broad phase hands to the narrow phase
-  int cells_x = 0, cells_y = 0;   // grid size used
+  int cells_x = 0, cells_y = 0;   // grid size used (by the last rebuild of the Verlet list)
+  bool list_rebuilt = false;      // this call ran the grid (always when verlet_skin is 0)
+  long long listed_pairs = 0;     // pairs on the Verlet list (0 without one)
+  long long rebuilds = 0;         // grid passes over the detector's life (every call without a list)
 };
 
 class ContactDetector {
@@ -60,6 +70,18 @@ class ContactDetector {
 
  private:
   DetectionStats stats_;
+  // The grid pass: the candidate partners of every particle (cells around it, walls),
+  // tested at once (skin 0) or filtered into the Verlet list.
+  void grid_pass(const Bodies& bodies, const DetectionOptions& options, Contacts& out, int threads);
+  // True when the list still holds every pair that can be within the alert distance.
+  bool list_holds(const Bodies& bodies, const DetectionOptions& options) const;
+  // The listed pairs through the narrow phase.
+  void test_listed(const Bodies& bodies, const DetectionOptions& options, Contacts& out, int threads);
+  // Appends the chunks' contacts to `out` in chunk order (group indices shifted).
+  void append_chunks(int chunks, Contacts& out);
+
+  long long rebuilds_ = 0;
+  int last_cells_x_ = 0, last_cells_y_ = 0;
   // Buffers kept between calls (no allocation in steady state).
   std::vector<int> cell_start_, cell_items_, body_cell_;  // grid: cell c holds cell_items_[cell_start_[c] ..]
   std::vector<int> particles_, walls_;                     // body indices by kind
@@ -68,6 +90,16 @@ class ContactDetector {
   std::vector<Contacts> chunk_contacts_;                   // parallel detection: each chunk's contacts,
   std::vector<std::vector<int>> chunk_partners_;           // partners
   std::vector<long long> chunk_pairs_;                     // and candidate pairs
+  // The Verlet list: particle particles_[p] is tested against near_items_[near_start_[p] ..
+  // near_start_[p + 1]) (increasing body index), the pairs whose core gap was below
+  // list_reach_ = alert distance + skin at the positions list_x_, list_y_, list_theta_.
+  bool list_valid_ = false;
+  double list_reach_ = 0.0, list_skin_ = 0.0;              // m
+  std::vector<int> near_start_, near_items_, near_count_;  // np + 1, listed pairs, np
+  std::vector<std::vector<int>> chunk_near_;               // parallel build: each chunk's listed partners
+  std::vector<double> list_x_, list_y_, list_theta_;       // positions at the build (m, rad), per body
+  std::vector<double> list_radius_, list_half_length_;     // shapes at the build: a change rebuilds
+  std::vector<ShapeKind> list_shape_;
 };
 
 // Reference: every pair by brute force, same narrow phase. For tests.

@@ -208,6 +208,7 @@ void write_contents(const Writer& out, const Simulation& simulation, const Metad
   out.number("/options/overlap_correction", o.overlap_correction);
   out.number("/options/overlap_removal", static_cast<int>(o.overlap_removal));
   out.number("/options/parallel_tolerance", o.detection.parallel_tolerance);
+  out.number("/options/verlet_skin", o.detection.verlet_skin);
   out.strings("/options/solver", {o.solver});
   // The hybrid policy ("none": no fallback).
   out.strings("/options/fallback_solver", {o.fallback_solver.empty() ? std::string("none") : o.fallback_solver});
@@ -448,6 +449,8 @@ StepOptions read_options(const Reader& in) {
   if (in.exists("/options/overlap_removal"))
     o.overlap_removal = static_cast<OverlapRemoval>(in.integer("/options/overlap_removal", 0, 1));
   o.detection.parallel_tolerance = in.number<double>("/options/parallel_tolerance");
+  // Absent in snapshots written before the Verlet list: the grid every step (the same contacts).
+  if (in.exists("/options/verlet_skin")) o.detection.verlet_skin = in.number<double>("/options/verlet_skin");
   o.solver = in.string("/options/solver");
   // Absent in snapshots written before the snapshot kept the hybrid policy: none.
   if (in.exists("/options/fallback_solver")) {

@@ -118,6 +118,8 @@ std::string StepOptions::validate() const {
     msg << "gravity must be finite (got " << gravity[0] << ", " << gravity[1] << ")";
   else if (!(detection.alert_distance >= 0.0) || !std::isfinite(detection.alert_distance))
     msg << "detection.alert_distance must be a finite distance >= 0 (got " << detection.alert_distance << ")";
+  else if (!(detection.verlet_skin >= 0.0) || !std::isfinite(detection.verlet_skin))
+    msg << "detection.verlet_skin must be a finite distance >= 0 (got " << detection.verlet_skin << ")";
   else if (!(overlap_correction >= 0.0 && overlap_correction <= 1.0))
     msg << "overlap_correction must be in [0, 1] (got " << overlap_correction << ")";
   else if (overlap_removal == OverlapRemoval::projection && gap_term != GapTerm::positive)

@@ -435,6 +435,10 @@ PYBIND11_MODULE(_nscd, m) {
       .def_property(
           "alert_distance", [](const StepOptions& o) { return o.detection.alert_distance; },
           [](StepOptions& o, double d) { o.detection.alert_distance = d; })
+      .def_property(
+          "verlet_skin", [](const StepOptions& o) { return o.detection.verlet_skin; },
+          [](StepOptions& o, double d) { o.detection.verlet_skin = d; },
+          "the Verlet list's margin (m; 0: the grid every step); the contacts are the same with any skin")
       .def_readwrite("alert_velocity_factor", &StepOptions::alert_velocity_factor)
       .def_readwrite("overlap_correction", &StepOptions::overlap_correction)
       .def_readwrite("solver", &StepOptions::solver)

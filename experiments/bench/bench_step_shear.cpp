@@ -33,10 +33,13 @@ struct ShearStart {
 };
 
 // The step options of the timed steps: the run's own, except the layouts that change
-// only round-off (the bench times the current kernels: a run compacted by older code
-// stored its own), with the nsgs flags, --fallback and the thread count.
-StepOptions shear_step_options(StepOptions o, const Settings& s, const cli::Arguments& args, int threads) {
+// only round-off and the Verlet skin (which changes nothing: the bench times the
+// current kernels, and a run compacted by older code stored its own), with the nsgs
+// flags, --fallback and the thread count.
+StepOptions shear_step_options(StepOptions o, const BiaxialParameters& p, const Settings& s,
+                               const cli::Arguments& args, int threads) {
   const StepOptions current;
+  o.detection.verlet_skin = biaxial_step_options(p).detection.verlet_skin;
   o.solver_options.nsgs.use_factors = current.solver_options.nsgs.use_factors;
   o.solver_options.nsgs.pack_factors = current.solver_options.nsgs.pack_factors;
   o.assemble_delassus = current.assemble_delassus;
@@ -64,7 +67,7 @@ ShearStart read_start(const std::string& run, const Settings& s, const cli::Argu
   cli::guard_hdf5_read(snapshot, [&] { read.emplace(read_snapshot(snapshot)); });
   Simulation sim = std::move(read->simulation);
   const ShearDrive drive = shear_drive(sim, read->metadata, snapshot);
-  sim.set_options(shear_step_options(sim.options(), s, args, threads));
+  sim.set_options(shear_step_options(sim.options(), p, s, args, threads));
   int particles = 0;
   for (int b = 0; b < sim.bodies().size(); ++b) particles += sim.bodies().shape[b] != ShapeKind::wall;
   return ShearStart{p, drive, std::move(sim), particles};

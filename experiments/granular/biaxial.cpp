@@ -140,6 +140,7 @@ BiaxialParameters BiaxialParameters::from_config(Config& c) {
   p.threads = c.integer("threads", p.threads);
   p.sweep = c.text("sweep", p.sweep);
   p.alert_fraction = c.real("alert_fraction", p.alert_fraction);
+  p.verlet_skin_fraction = c.real("verlet_skin_fraction", p.verlet_skin_fraction);
   p.overlap_correction = c.real("overlap_correction", p.overlap_correction);
   p.overlap_removal = c.text("overlap_removal", p.overlap_removal);
   p.wall_mass_ratio = c.real("wall_mass_ratio", p.wall_mass_ratio);
@@ -174,6 +175,8 @@ std::string BiaxialParameters::validate() const {
   positive("time_step", time_step);
   positive("tolerance", tolerance);
   positive("alert_fraction", alert_fraction);
+  if (m.tellp() == 0 && !(verlet_skin_fraction >= 0.0 && std::isfinite(verlet_skin_fraction)))
+    m << "verlet_skin_fraction must be a finite number >= 0 (got " << verlet_skin_fraction << ")";
   positive("wall_mass_ratio", wall_mass_ratio);
   positive("compaction_inertia_number", compaction_inertia_number);
   positive("compaction_kinetic_ratio", compaction_kinetic_ratio);
@@ -296,6 +299,7 @@ StepOptions biaxial_step_options(const BiaxialParameters& p) {
   o.theta = p.theta;
   o.gravity_on = false;
   o.detection.alert_distance = p.alert_fraction * p.r_min;
+  o.detection.verlet_skin = p.verlet_skin_fraction * p.r_min;
   o.overlap_correction = p.overlap_correction;
   o.overlap_removal = p.overlap_removal == "projection" ? OverlapRemoval::projection : OverlapRemoval::velocity;
   o.solver = p.solver;

@@ -77,6 +77,9 @@ struct BiaxialParameters {
   int threads = 0;
   std::string sweep = "forward";
   double alert_fraction = 0.2;         // alert distance / r_min
+  // Verlet skin / r_min (DetectionOptions::verlet_skin; 0: the grid every step). The
+  // contacts are the same with any skin; it only changes how often the grid runs.
+  double verlet_skin_fraction = 0.5;
   double overlap_correction = 0.05;    // fraction of an overlap removed per step (StepOptions)
   // How (StepOptions::overlap_removal): velocity (a separation speed asked of overlapping
   // contacts) or projection (the positions moved after the step, velocities untouched).

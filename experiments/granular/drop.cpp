@@ -77,6 +77,7 @@ StepOptions drop_step_options(const DropParameters& p) {
   o.gravity = {0.0, -kDropGravity};
   o.gravity_on = true;
   o.detection.alert_distance = p.alert_fraction * p.r_min;
+  o.detection.verlet_skin = p.verlet_skin_fraction * p.r_min;
   o.overlap_correction = p.overlap_correction;
   o.solver = p.solver;
   o.solver_options.tolerance = p.tolerance;

@@ -42,6 +42,7 @@ struct DropParameters {
   double tolerance = 1e-5;
   int max_iterations = 2000;       // per step
   double alert_fraction = 0.2;     // alert distance / r_min (as the biaxial driver)
+  double verlet_skin_fraction = 0.5;  // Verlet skin / r_min (as the biaxial driver; the same contacts)
   // Fraction of an overlap removed per step (StepOptions::overlap_correction; the biaxial
   // driver's 5 %): with the positive gap term alone, the overlap of an impact (about
   // h v at theta 0.5) would stay in the resting pile.

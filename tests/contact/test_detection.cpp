@@ -511,6 +511,80 @@ TEST_CASE("grid detection equals brute force on random packings, detector reused
   CHECK(counts[static_cast<int>(ContactType::ss)] > 20);
 }
 
+// Bit for bit: every field of the contacts equal, in the same order.
+bool identical(const Contacts& a, const Contacts& b) {
+  return a.body_i == b.body_i && a.body_j == b.body_j && a.px == b.px && a.py == b.py && a.nx == b.nx &&
+         a.ny == b.ny && a.gap == b.gap && a.type == b.type && a.group == b.group && a.key == b.key;
+}
+
+TEST_CASE("a Verlet list gives the grid's contacts bit for bit and rebuilds only when it must", "[detection]") {
+  const int threads = GENERATE(1, 2);
+  std::mt19937_64 rng(7 + threads);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  // 1100 particles: with 2 threads the narrow phase runs in two chunks (from 1024).
+  Bodies b = random_packing(Mix::mixed, 1100, 0.8, threads == 2, rng);
+  nscd::ContactDetector listed, grid;
+  DetectionOptions with_list = with_alert(0.05), without = with_alert(0.05);
+  with_list.verlet_skin = 0.1;
+  Contacts a, c, brute;
+  long long reused = 0;
+  for (int call = 0; call < 80; ++call) {
+    INFO("call " << call << ", " << threads << " threads");
+    // The alert distance changes between calls (as the stepper's velocity-dependent one).
+    with_list.alert_distance = without.alert_distance = call % 7 == 3 ? 0.08 : 0.05;
+    listed.detect(b, with_list, a, threads);
+    grid.detect(b, without, c, threads);
+    REQUIRE(a.size() > 500);
+    REQUIRE(identical(a, c));
+    if (!listed.stats().list_rebuilt) ++reused;
+    CHECK(listed.stats().listed_pairs >= listed.stats().candidate_pairs);
+    if (call % 20 == 0) {
+      nscd::detect_contacts_brute_force(b, without, brute);
+      REQUIRE(difference(a, brute) == "");
+    }
+    // Small moves (a tenth of the skin per call at most), a jump of one particle, a changed
+    // radius and a rotation of a long particle, each of which must force a rebuild.
+    for (int k = 0; k < b.size(); ++k) {
+      if (b.shape[k] == nscd::ShapeKind::wall) continue;
+      b.x[k] += 0.01 * (2 * unit(rng) - 1);
+      b.y[k] += 0.01 * (2 * unit(rng) - 1);
+      b.theta[k] += 0.01 * (2 * unit(rng) - 1);
+    }
+    const int k = 4 + static_cast<int>(unit(rng) * 1000);
+    const long long before = listed.stats().rebuilds;
+    if (call == 30) b.x[k] += 0.3;
+    if (call == 45) b.radius[k] *= 1.01;
+    if (call == 60) {  // the longest core's particle, turned by 1 rad: its ends move by more than the skin
+      int longest = k;
+      for (int m = 0; m < b.size(); ++m)
+        if (b.shape[m] != nscd::ShapeKind::wall && b.half_length[m] > b.half_length[longest]) longest = m;
+      b.theta[longest] += 1.0;
+    }
+    if (call == 30 || call == 45 || call == 60) {
+      listed.detect(b, with_list, a, threads);
+      grid.detect(b, without, c, threads);
+      CHECK(listed.stats().list_rebuilt);
+      CHECK(listed.stats().rebuilds == before + 1);
+      REQUIRE(identical(a, c));
+    }
+  }
+  // The moves add up to the skin within some calls (a random walk), so the list is
+  // rebuilt now and then, besides the three forced rebuilds, and reused on most calls.
+  CHECK(reused > 40);
+  CHECK(listed.stats().rebuilds >= 1 + 3 + 3);
+  // Adding a body rebuilds; a skin of 0 is the grid every call.
+  const long long before = listed.stats().rebuilds;
+  b.add_disk(b.x[10] + 0.9, b.y[10], 0.45, 1.0);
+  listed.detect(b, with_list, a, threads);
+  grid.detect(b, without, c, threads);
+  CHECK(listed.stats().rebuilds == before + 1);
+  REQUIRE(identical(a, c));
+  listed.detect(b, without, a, threads);
+  CHECK(listed.stats().list_rebuilt);
+  CHECK(listed.stats().listed_pairs == 0);
+  REQUIRE(identical(a, c));
+}
+
 TEST_CASE("keys are stable under a tiny translation of all bodies", "[detection]") {
   std::mt19937_64 rng(99);
   Bodies b = random_packing(Mix::mixed, 800, 0.8, true, rng);

@@ -214,6 +214,36 @@ def test_python_solve_matches_the_cli(tmp_path, name, solver):
     assert (result.v is not None and len(result.v) == f.problem.dofs) if f.kind == "global" else result.v is None
 
 
+def test_a_verlet_skin_changes_no_bit_of_a_falling_pile(tmp_path):
+    def pile():
+        bodies = nscd.Bodies()
+        for k in range(12):
+            bodies.add_rcr(x=1.5e-3 + 2.6e-3 * (k % 4), y=1.5e-3 + 2.6e-3 * (k // 4), theta=0.3 * k,
+                           cap_radius=0.6e-3, half_length=0.5e-3, density=2600.0)
+        bodies.add_wall(-2e-3, -1e-3, 14e-3, -1e-3, 2e-3)
+        bodies.add_wall(-1e-3, -2e-3, -1e-3, 14e-3, 2e-3)
+        bodies.add_wall(11e-3, -2e-3, 11e-3, 14e-3, 2e-3)
+        return bodies
+    runs = []
+    for skin in (0.0, 3e-4):
+        options = nscd.StepOptions()
+        options.alert_distance = 1e-4
+        options.verlet_skin = skin
+        simulation = nscd.Simulation(pile(), options)
+        simulation.run(600)
+        runs.append(simulation)
+    plain, listed = runs
+    assert listed.options.verlet_skin == 3e-4
+    assert len(listed.contacts) >= 12
+    np.testing.assert_array_equal(listed.bodies.x, plain.bodies.x)
+    np.testing.assert_array_equal(listed.bodies.theta, plain.bodies.theta)
+    np.testing.assert_array_equal(listed.contacts.rn, plain.contacts.rn)
+    path = str(tmp_path / "listed.h5")
+    nscd.write_snapshot(path, listed, {})
+    restored, _ = nscd.read_snapshot(path)
+    assert restored.options.verlet_skin == 3e-4
+
+
 def test_engine_drops_disks_in_a_box_and_snapshots_round_trip(tmp_path):
     bodies = nscd.Bodies()
     for k in range(6):
