@@ -808,6 +808,17 @@ bool DelassusAssembler::factor(const SparseMatrix& H_in, DelassusFactors& out) {
   const int* inner = H.innerIndexPtr();
   const double* values = H.valuePtr();
   out.H = H;  // reuses out's storage when it is large enough
+  if (s.largest_block <= 1) {
+    // M diagonal (rigid bodies in 2D: m, m, I): G = M^-1 H has H's pattern, each entry
+    // scaled by its row's 1 / M_kk; one pass, the values of the general path below.
+    out.G = H;
+    double* g = out.G.valuePtr();
+    const int* rows = out.G.innerIndexPtr();
+    const Eigen::Index nnz = out.G.nonZeros();
+    for (Eigen::Index p = 0; p < nnz; ++p) g[p] = s.block_inverse[s.block_offset[s.block_of[rows[p]]]] * g[p];
+    s.message.clear();
+    return true;
+  }
   // Pass 1: the pattern's size (the blocks each column touches); pass 2: the values,
   // into out.G's storage (kept from call to call: the engine calls this every step).
   auto for_each_block = [&](int j, auto&& visit) {

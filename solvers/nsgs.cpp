@@ -38,6 +38,7 @@
 #include "solvers/solver.hpp"
 
 #include <algorithm>
+#include <cstring>
 #include <cstdint>
 #include <memory>
 #include <numeric>
@@ -945,6 +946,17 @@ struct Anderson {
   };
   // f = weight (S(r) - r_before), the new difference columns dF_new = f - f_prev and
   // dG_new = S(r) - g_prev, the sums, then f_prev = f and g_prev = S(r).
+  // Two lanes (SSE2, the x86-64 baseline) of the passes' sums: each sum is kept as two
+  // partial sums (even and odd entries) added at the end, so the loops vectorise without
+  // -ffast-math; loads and stores by memcpy (no alignment assumed).
+  using Lanes = double __attribute__((vector_size(16)));
+  static Lanes load(const double* p) {
+    Lanes x;
+    std::memcpy(&x, p, sizeof x);
+    return x;
+  }
+  static void store(double* p, Lanes x) { std::memcpy(p, &x, sizeof x); }
+
   template <int O>
   void first_pass(const Vector& r_before, const Vector& r, const int* others, Sums& out) {
     const Eigen::Index n = r.size();
@@ -957,33 +969,99 @@ struct Anderson {
     double* dg = dG.col(head).data();
     const double* old[O > 0 ? O : 1];
     for (int k = 0; k < O; ++k) old[k] = dF.col(others[k]).data();
-    double dn[O > 0 ? O : 1] = {}, ro[O > 0 ? O : 1] = {};
-    double fs = 0.0, os = 0.0, ns = 0.0, nf = 0.0;
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const double fi = w[i] * (x[i] - rb[i]);
-      const double dfi = fi - fp[i];
+    const Lanes zero = {0.0, 0.0};
+    Lanes dn[O > 0 ? O : 1], ro[O > 0 ? O : 1];
+    for (int k = 0; k < O; ++k) dn[k] = ro[k] = zero;
+    Lanes fs = zero, os = zero, ns = zero, nf = zero;
+    Eigen::Index i = 0;
+    for (; i + 2 <= n; i += 2) {
+      const Lanes xi = load(x + i);
+      const Lanes fi = load(w + i) * (xi - load(rb + i));
+      const Lanes dfi = fi - load(fp + i);
       fs += fi * fi;
-      os += x[i] * x[i];
+      os += xi * xi;
       ns += dfi * dfi;
       nf += dfi * fi;
       for (int k = 0; k < O; ++k) {
-        dn[k] += dfi * old[k][i];
-        ro[k] += old[k][i] * fi;
+        const Lanes ok = load(old[k] + i);
+        dn[k] += dfi * ok;
+        ro[k] += ok * fi;
+      }
+      store(df + i, dfi);
+      store(dg + i, xi - load(gp + i));
+      store(fp + i, fi);
+      store(gp + i, xi);
+    }
+    double fs1 = fs[0] + fs[1], os1 = os[0] + os[1], ns1 = ns[0] + ns[1], nf1 = nf[0] + nf[1];
+    double dn1[O > 0 ? O : 1], ro1[O > 0 ? O : 1];
+    for (int k = 0; k < O; ++k) {
+      dn1[k] = dn[k][0] + dn[k][1];
+      ro1[k] = ro[k][0] + ro[k][1];
+    }
+    for (; i < n; ++i) {  // an odd length (d = 1): the last entry
+      const double fi = w[i] * (x[i] - rb[i]);
+      const double dfi = fi - fp[i];
+      fs1 += fi * fi;
+      os1 += x[i] * x[i];
+      ns1 += dfi * dfi;
+      nf1 += dfi * fi;
+      for (int k = 0; k < O; ++k) {
+        dn1[k] += dfi * old[k][i];
+        ro1[k] += old[k][i] * fi;
       }
       df[i] = dfi;
       dg[i] = x[i] - gp[i];
       fp[i] = fi;
       gp[i] = x[i];
     }
-    out.f_sq = fs;
-    out.output_sq = os;
-    out.new_sq = ns;
-    out.new_f = nf;
+    out.f_sq = fs1;
+    out.output_sq = os1;
+    out.new_sq = ns1;
+    out.new_f = nf1;
     for (int k = 0; k < O; ++k) {
-      out.dot_new[k] = dn[k];
-      out.rhs_old[k] = ro[k];
+      out.dot_new[k] = dn1[k];
+      out.rhs_old[k] = ro1[k];
     }
   }
+
+  // Pass 2 for C live columns: x -= D gamma (D: dG for r, dV for v), returning ||x||^2
+  // (one loop).
+  template <int C>
+  double mix(Vector& target, const Eigen::MatrixXd& differences) const {
+    const Eigen::Index n = target.size();
+    double* x = target.data();
+    const double* g[C];
+    double c[C];
+    for (int k = 0; k < C; ++k) {
+      g[k] = differences.col(k).data();
+      c[k] = gamma[k];
+    }
+    Lanes sq = {0.0, 0.0};
+    Eigen::Index i = 0;
+    for (; i + 2 <= n; i += 2) {
+      Lanes xi = load(x + i);
+      for (int k = 0; k < C; ++k) xi -= load(g[k] + i) * c[k];
+      store(x + i, xi);
+      sq += xi * xi;
+    }
+    double total = sq[0] + sq[1];
+    for (; i < n; ++i) {
+      for (int k = 0; k < C; ++k) x[i] -= g[k][i] * c[k];
+      total += x[i] * x[i];
+    }
+    return total;
+  }
+  double mix_any(Vector& target, const Eigen::MatrixXd& differences) const {
+    switch (count) {
+      case 1: return mix<1>(target, differences);
+      case 2: return mix<2>(target, differences);
+      case 3: return mix<3>(target, differences);
+      default:
+        target.noalias() -= differences.leftCols(count) * gamma.head(count);
+        return target.squaredNorm();
+    }
+  }
+
   // r_before: the iterate the sweep started from; r: S(r_before), replaced by r_{k+1}
   // (and op's v kept equal to G r). Pass 1 forms f, the new difference column, its dot
   // products with the live columns and dF^T f; pass 2 mixes; pass 3 projects. The
@@ -1054,8 +1132,7 @@ struct Anderson {
     // null space of a hyperstatic W (self-stress) changes no velocity, but a large ||r||
     // loosens err's denominator max(||q||, ||r||, ||u||) (formulation.md §4), and a step
     // then stops with overlapping contacts.
-    r.noalias() -= dG.leftCols(count) * gamma.head(count);
-    const double mixed_sq = r.squaredNorm();
+    const double mixed_sq = mix_any(r, dG);
     if (mixed_sq > kMixedNormGrowth * kMixedNormGrowth * output_sq) {
       r = g_prev;  // back to the sweep's output (same size: no allocation)
       count = head = 0;
@@ -1063,7 +1140,7 @@ struct Anderson {
     }
     // Pass 3: v follows (dV gamma), r_a is projected on K_a where it left it, and v gets
     // G_a times what the projection moved.
-    if (v != nullptr) v->noalias() -= dV.leftCols(count) * gamma.head(count);
+    if (v != nullptr) mix_any(*v, dV);
     const int nc = static_cast<int>(mu.size());
     for (int a = 0; a < nc; ++a) {
       double* ra = r.data() + a * D;
