@@ -287,25 +287,41 @@ struct Packed {
   const double* diagonal_block(int a) const {
     return data.has_diagonal[a] ? data.diagonal.data() + static_cast<std::size_t>(a) * D * D : nullptr;
   }
-  void local_free_velocity(int a, const double* q, const double* r, double* b) const {
+  // x . y over N entries as a pairwise sum (a depth of log2 N additions, not N).
+  template <int N>
+  static double pairwise_dot(const double* x, const double* y) {
+    if constexpr (N == 1)
+      return x[0] * y[0];
+    else
+      return pairwise_dot<N / 2>(x, y) + pairwise_dot<N - N / 2>(x + N / 2, y + N / 2);
+  }
+  // b_a = q_a - W_aa r_a + H_a^T v. The sweep is a chain through v (one update's v is the
+  // next one's input), so the terms without v come first (they wait for nothing) and
+  // H_a^T v is a pairwise sum: a product and log2 K additions on the chain instead of K.
+  // Inline, so that b stays in registers (GCC left it out of line: a call per update).
+  [[gnu::always_inline]] void local_free_velocity(int a, const double* q, const double* r, double* b) const {
     const auto& rec = data.records[a];
     const double* A = data.diagonal.data() + static_cast<std::size_t>(a) * D * D;
-    double vk[K];
-    for (int k = 0; k < K; ++k) vk[k] = v[rec.dof[k]];
+    double base[D];
     for (int i = 0; i < D; ++i) {
       double u = q[D * a + i];
-      for (int k = 0; k < K; ++k) u += rec.h[i][k] * vk[k];
       for (int j = 0; j < D; ++j) u -= A[i * D + j] * r[D * a + j];
-      b[i] = u;
+      base[i] = u;
     }
+    double vk[K];
+    for (int k = 0; k < K; ++k) vk[k] = v[rec.dof[k]];
+    for (int i = 0; i < D; ++i) b[i] = base[i] + pairwise_dot<K>(rec.h[i], vk);
   }
+  // v += G_a dr_a; with a diagonal M, G's entries minv h are formed off the chain (they do
+  // not depend on dr).
   void impulse_changed(int a, const double* dr) {
     const auto& rec = data.records[a];
     if constexpr (kDiagonalMass) {
       for (int k = 0; k < K; ++k) {
+        const double m = data.inverse_mass[rec.dof[k]];
         double dv = 0.0;
-        for (int i = 0; i < D; ++i) dv += rec.h[i][k] * dr[i];
-        v[rec.dof[k]] += data.inverse_mass[rec.dof[k]] * dv;
+        for (int i = 0; i < D; ++i) dv += (m * rec.h[i][k]) * dr[i];
+        v[rec.dof[k]] += dv;
       }
     } else {
       const double* ga = data.g.data() + static_cast<std::size_t>(a) * D * K;
