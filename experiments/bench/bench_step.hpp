@@ -41,6 +41,7 @@ struct Settings {
   std::optional<int> fallback_after;        // StepOptions::fallback_after; unset: the run's
   std::optional<int> fallback_max_iterations;  // StepOptions::fallback_max_iterations; unset: the run's
   std::optional<int> fallback_try_iterations;  // StepOptions::fallback_try_iterations; unset: the run's
+  int max_iterations = BiaxialParameters{}.max_iterations;  // with --from: applied only when --max-iter is given
   std::vector<int> dump_steps;              // shear steps (1-based) whose problems are written
   int dump_unconverged = 0;                 // and the first K other steps that end above the tolerance
   bool dump_global = false;                 // the dumps as global problems (M, H, f, w), else local (W, q)

@@ -47,6 +47,7 @@ const std::vector<cli::OptionSpec>& bench_step_options() {
       {"settle", true, "untimed compaction steps before timing (default " + std::to_string(d.settle) + ")", "N"},
       {"solver", true, "backend (default " + d.solver + ")", "NAME"},
       {"tol", true, "solver tolerance (default " + number(d.tolerance) + "; with --from: the runs' own unless given)", "T"},
+      {"max-iter", true, "with --from: the solver's iterations per step at most (default: the runs' own)", "N"},
       {"from", true, "biaxial run folders: time the first shear steps from their compacted packings", "RUN,..."},
       {"snapshot", true, "with --from: start from RUN/snapshots/NAME.h5 (default " + d.snapshot + "; e.g. eps_q_0.2000)", "NAME"},
       {"per-step", true, "with --from: write each timed step's contacts, sweeps, error and seconds as CSV", "FILE.csv"},
@@ -87,7 +88,7 @@ std::vector<int> integer_list(const cli::Arguments& args, const std::string& opt
 void check_from_flags(const cli::Arguments& args) {
   const bool from = args.has("from");
   for (const char* o : {"dump-steps", "dump-unconverged", "dump-form", "per-step", "fallback", "fallback-after",
-                        "fallback-max-iterations", "fallback-try-iterations", "snapshot"})
+                        "fallback-max-iterations", "fallback-try-iterations", "snapshot", "max-iter"})
     if (args.has(o) && !from) throw cli::UsageError(std::string("option --") + o + ": needs --from");
   if (from)
     for (const char* o : {"particles", "eta", "settle", "solver"})
@@ -110,6 +111,7 @@ void read_packing_flags(const cli::Arguments& args, Settings& s) {
 void read_shear_flags(const cli::Arguments& args, Settings& s) {
   s.runs = args.list("from", "");
   s.tolerance = args.positive("tol", s.tolerance);  // applied only when given (shear_step_options)
+  s.max_iterations = args.integer("max-iter", s.max_iterations, 1);  // the same
   s.snapshot = args.text("snapshot", s.snapshot);
   if (s.snapshot.empty() || s.snapshot.find('/') != std::string::npos || s.snapshot == "." || s.snapshot == "..")
     throw cli::UsageError("option --snapshot: '" + s.snapshot +

@@ -49,6 +49,7 @@ StepOptions shear_step_options(StepOptions o, const BiaxialParameters& p, const 
   if (s.fallback_max_iterations) o.fallback_max_iterations = *s.fallback_max_iterations;
   if (s.fallback_try_iterations) o.fallback_try_iterations = *s.fallback_try_iterations;
   if (args.has("tol")) o.solver_options.tolerance = s.tolerance;
+  if (args.has("max-iter")) o.solver_options.max_iterations = s.max_iterations;
   o.threads = threads;
   if (std::string why = o.solver_options.validate(); !why.empty()) throw cli::UsageError(why);
   return o;

@@ -6,8 +6,11 @@
 //   ratio to the machine's streaming bandwidth measured in the same run (STREAM triad
 //   a = b + s c on arrays far larger than the caches);
 // then the same update on W's rows, on the CSC factors and on the packed factors, and
-// the cost of the per-contact update rules. Plain sweeps (no Anderson mixing).
-// usage: nscd_bench_kernel [--sweeps N] [--problems DIR]
+// the cost of the per-contact update rules; then the three layouts on the engine's own
+// problems (the biaxial steps of data/corpus/report, reduced from their global form), whose
+// contacts change state as a packing's do (the lattices' random impulses do not). Plain
+// sweeps (no Anderson mixing).
+// usage: nscd_bench_kernel [--sweeps N] [--problems DIR] [--corpus DIR]
 
 #include "formulation/block_matrix.hpp"
 #include "formulation/delassus.hpp"
@@ -20,6 +23,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <stdexcept>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -107,11 +111,13 @@ std::string cpu_model() {
 int main(int argc, char** argv) {
   int sweeps = 200;
   std::string problems = std::string(NSCD_SOURCE_DIR) + "/data/fclib";
+  std::string corpus = std::string(NSCD_SOURCE_DIR) + "/data/corpus/report";
   for (int k = 1; k < argc; ++k) {
     if (!std::strcmp(argv[k], "--sweeps") && k + 1 < argc) sweeps = std::max(2, std::atoi(argv[++k]));
     else if (!std::strcmp(argv[k], "--problems") && k + 1 < argc) problems = argv[++k];
+    else if (!std::strcmp(argv[k], "--corpus") && k + 1 < argc) corpus = argv[++k];
     else {
-      std::fprintf(stderr, "usage: nscd_bench_kernel [--sweeps N] [--problems DIR]\n");
+      std::fprintf(stderr, "usage: nscd_bench_kernel [--sweeps N] [--problems DIR] [--corpus DIR]\n");
       return 2;
     }
   }
@@ -164,6 +170,30 @@ int main(int argc, char** argv) {
     rules_row("Capsules-i125-1213 (3D)", read_fclib(problems + "/Capsules-i125-1213.hdf5").local);
   } catch (const std::exception& e) {
     std::printf("(shared problem skipped: %s)\n", e.what());
+  }
+  // The engine's problems: 500-particle biaxial steps (start of the shear and residual
+  // state; their W is a few hundred kB, in cache: ns per update, no bound).
+  std::printf("\nengine problems (%s, reduced), ns per contact update (exact 2D local solve, plain sweeps):\n",
+              corpus.c_str());
+  std::printf("%-34s %8s %10s %12s %14s\n", "problem", "contacts", "W rows", "CSC factors", "packed factors");
+  for (const char* name : {"eta0_n500_s2_shear_step_1", "eta0.4_n500_s2_shear_step_1", "eta0.7_n500_s2_shear_step_1",
+                           "eta0_n500_s2_eps_q_0.2000_step_1", "eta0.4_n500_s2_eps_q_0.2000_step_1",
+                           "eta0.7_n500_s2_eps_q_0.2000_step_1"}) {
+    try {
+      const FclibFile f = read_fclib(corpus + "/" + name + ".hdf5");
+      LocalProblem p = f.local;
+      if (f.kind == FclibKind::global) {
+        DelassusAssembler assembler;
+        if (!assembler.reduce(f.global, p)) throw std::runtime_error(assembler.message());
+      }
+      std::printf("%-34s %8d", name, p.contacts());
+      for (Layout layout : {Layout::rows, Layout::csc_factors, Layout::packed_factors})
+        std::printf(" %*.1f", layout == Layout::rows ? 10 : layout == Layout::csc_factors ? 12 : 14,
+                    time_sweeps(p, sweeps, NsgsStepRule::exact, layout).ns_per_update);
+      std::printf("\n");
+    } catch (const std::exception& e) {
+      std::printf("(%s skipped: %s)\n", name, e.what());
+    }
   }
   std::printf("\nx triad-bound: time per update / (bytes streamed per update / triad bandwidth); 1 = at the\n"
               "memory-traffic bound. Small problems fit in cache, where the bound does not apply.\n");

@@ -67,11 +67,19 @@ const std::vector<BiaxialPreset>& biaxial_presets() {
     small.fallback_after = 5000;
     small.fallback_try_iterations = 2000;
     small.fallback_max_iterations = 2000;
+    // nsgs' cap per step: 50000 sweeps. The two steps of five eta 0.7 runs that ended above
+    // the tolerance at 20000 (in the residual state, 5-9 % above it, after every try) are
+    // ended by nsgs itself at 23,086 and 46,057 sweeps from their warm starts; fb-newton from
+    // the 20000-sweep iterate ended one of them in 6 Newton steps and left the other 0.5 %
+    // above the tolerance, pg in 2000 iterations neither (docs/engine.md). Steps that
+    // converge before 20000 sweeps (all others) are the same.
+    small.max_iterations = 50000;
     BiaxialParameters paper = small;
     paper.fallback_solver = "none";  // not measured at 13000 particles and tol 1e-4
     paper.fallback_after = 0;
     paper.fallback_max_iterations = 200;
     paper.fallback_try_iterations = 20;
+    paper.max_iterations = 20000;  // the cap its sweep ran with (docs/results/sweep-paper)
     paper.preset = "paper";
     paper.particles = 13000;
     paper.anderson_memory = 0;  // plain sweeps are faster at this size (BiaxialParameters)
