@@ -194,6 +194,55 @@ class NarrowPhase {
   Contacts& out_;
 };
 
+// The narrow phase's chunks: one per thread from 1024 particles, else one.
+int detection_chunks(int np, int threads) { return threads > 1 && np >= 1024 ? threads : 1; }
+
+// visit(p, narrow, pairs, chunk) for the particles p = 0 .. np - 1: in one chunk into
+// `out`, or in detection_chunks() chunks of consecutive particles, chunk t into
+// chunk_contacts[t] (then appended to `out` in chunk order, group indices shifted), so
+// that the contacts and their order do not depend on the thread count. `pairs` gets the
+// narrow-phase tests.
+template <class Visit>
+void over_particle_chunks(int np, int threads, const Bodies& bodies, const double* axis_x, const double* axis_y,
+                          const DetectionOptions& options, Contacts& out, std::vector<Contacts>& chunk_contacts,
+                          std::vector<long long>& chunk_pairs, long long& pairs, Visit&& visit) {
+  const int chunks = detection_chunks(np, threads);
+  if (chunks == 1) {
+    NarrowPhase narrow(bodies, axis_x, axis_y, options, out);
+    for (int p = 0; p < np; ++p) visit(p, narrow, pairs, 0);
+    return;
+  }
+  chunk_contacts.resize(chunks);
+  chunk_pairs.assign(chunks, 0);
+#pragma omp parallel for schedule(static, 1) num_threads(chunks)
+  for (int t = 0; t < chunks; ++t) {
+    Contacts& found = chunk_contacts[t];
+    found.clear();
+    NarrowPhase narrow(bodies, axis_x, axis_y, options, found);
+    const int begin = static_cast<int>(static_cast<long long>(np) * t / chunks);
+    const int end = static_cast<int>(static_cast<long long>(np) * (t + 1) / chunks);
+    for (int p = begin; p < end; ++p) visit(p, narrow, chunk_pairs[t], t);
+  }
+  for (int t = 0; t < chunks; ++t) {
+    const Contacts& found = chunk_contacts[t];
+    const int offset = out.size();
+    const auto append = [](auto& to, const auto& from) { to.insert(to.end(), from.begin(), from.end()); };
+    append(out.body_i, found.body_i);
+    append(out.body_j, found.body_j);
+    append(out.px, found.px);
+    append(out.py, found.py);
+    append(out.nx, found.nx);
+    append(out.ny, found.ny);
+    append(out.gap, found.gap);
+    append(out.type, found.type);
+    append(out.key, found.key);
+    append(out.rn, found.rn);
+    append(out.rt, found.rt);
+    for (const int g : found.group) out.group.push_back(g + offset);
+    pairs += chunk_pairs[t];
+  }
+}
+
 }  // namespace
 
 // The Verlet list (DetectionOptions::verlet_skin = s > 0). At a rebuild the grid lists
@@ -330,8 +379,12 @@ void ContactDetector::grid_pass(const Bodies& bodies, const DetectionOptions& op
   const int* cell_start = cell_start_.data();
   const int* cell_items = cell_items_.data();
   const double list_limit = options.alert_distance + skin;
-  const auto scan = [&](int p, std::vector<int>& partners, NarrowPhase& narrow, long long& pairs,
-                        std::vector<int>& listed) {
+  const int chunks = detection_chunks(np, threads);
+  chunk_partners_.resize(chunks);
+  chunk_near_.resize(chunks);
+  for (auto& listed : chunk_near_) listed.clear();
+  const auto scan = [&](int p, NarrowPhase& narrow, long long& pairs, int chunk) {
+    std::vector<int>& partners = chunk_partners_[chunk];
     const int i = particles_[p];
     const int cx = body_cell_[p] % nx, cy = body_cell_[p] / nx;
     const int x_lo = std::max(cx - 1, 0), x_hi = std::min(cx + 1, nx - 1);
@@ -348,6 +401,7 @@ void ContactDetector::grid_pass(const Bodies& bodies, const DetectionOptions& op
     if (skin > 0.0) {
       // Every near pair is listed, imposed or not (controls may change before a rebuild);
       // test_listed skips the imposed ones.
+      std::vector<int>& listed = chunk_near_[chunk];
       const std::size_t before = listed.size();
       for (const int j : partners)
         if (narrow.near(i, j, list_limit)) listed.push_back(j);
@@ -360,43 +414,19 @@ void ContactDetector::grid_pass(const Bodies& bodies, const DetectionOptions& op
       narrow.test(i, j);
     }
   };
-  const int chunks = threads > 1 && np >= 1024 ? threads : 1;
-  if (chunks == 1) {
-    NarrowPhase narrow(bodies, axis_x_.data(), axis_y_.data(), options, out);
-    for (int p = 0; p < np; ++p) scan(p, partners_, narrow, stats_.candidate_pairs, near_items_);
-  } else {
-    // In parallel: chunk t takes the particles [np t / chunks, np (t + 1) / chunks) into its
-    // own lists; they are appended in chunk order, so the contacts and the list are those of
-    // the serial loop, in its order, for any number of chunks.
-    chunk_contacts_.resize(chunks);
-    chunk_partners_.resize(chunks);
-    chunk_near_.resize(chunks);
-    chunk_pairs_.assign(chunks, 0);
-#pragma omp parallel for schedule(static, 1) num_threads(chunks)
-    for (int t = 0; t < chunks; ++t) {
-      Contacts& found = chunk_contacts_[t];
-      found.clear();
-      chunk_near_[t].clear();
-      NarrowPhase narrow(bodies, axis_x_.data(), axis_y_.data(), options, found);
-      const int begin = static_cast<int>(static_cast<long long>(np) * t / chunks);
-      const int end = static_cast<int>(static_cast<long long>(np) * (t + 1) / chunks);
-      for (int p = begin; p < end; ++p) scan(p, chunk_partners_[t], narrow, chunk_pairs_[t], chunk_near_[t]);
-    }
-    if (skin > 0.0)
-      for (int t = 0; t < chunks; ++t) near_items_.insert(near_items_.end(), chunk_near_[t].begin(), chunk_near_[t].end());
-    else
-      append_chunks(chunks, out);
-  }
-  if (skin > 0.0)
-    for (int p = 0; p < np; ++p) near_start_[p + 1] = near_start_[p] + near_count_[p];
+  over_particle_chunks(np, threads, bodies, axis_x_.data(), axis_y_.data(), options, out, chunk_contacts_, chunk_pairs_,
+                       stats_.candidate_pairs, scan);
+  if (!(skin > 0.0)) return;
+  // The chunks' lists in chunk order: particle p's partners at near_start_[p] ..
+  for (const auto& listed : chunk_near_) near_items_.insert(near_items_.end(), listed.begin(), listed.end());
+  for (int p = 0; p < np; ++p) near_start_[p + 1] = near_start_[p] + near_count_[p];
 }
 
 void ContactDetector::test_listed(const Bodies& bodies, const DetectionOptions& options, Contacts& out, int threads) {
   const int np = static_cast<int>(particles_.size());
-  if (np == 0) return;
   const int* start = near_start_.data();
   const int* items = near_items_.data();
-  const auto scan = [&](int p, NarrowPhase& narrow, long long& pairs) {
+  const auto scan = [&](int p, NarrowPhase& narrow, long long& pairs, int) {
     const int i = particles_[p];
     for (int q = start[p]; q < start[p + 1]; ++q) {
       const int j = items[q];
@@ -405,45 +435,9 @@ void ContactDetector::test_listed(const Bodies& bodies, const DetectionOptions& 
       narrow.test(i, j);
     }
   };
-  const int chunks = threads > 1 && np >= 1024 ? threads : 1;
-  if (chunks == 1) {
-    NarrowPhase narrow(bodies, axis_x_.data(), axis_y_.data(), options, out);
-    for (int p = 0; p < np; ++p) scan(p, narrow, stats_.candidate_pairs);
-    return;
-  }
-  chunk_contacts_.resize(chunks);
-  chunk_pairs_.assign(chunks, 0);
-#pragma omp parallel for schedule(static, 1) num_threads(chunks)
-  for (int t = 0; t < chunks; ++t) {
-    Contacts& found = chunk_contacts_[t];
-    found.clear();
-    NarrowPhase narrow(bodies, axis_x_.data(), axis_y_.data(), options, found);
-    const int begin = static_cast<int>(static_cast<long long>(np) * t / chunks);
-    const int end = static_cast<int>(static_cast<long long>(np) * (t + 1) / chunks);
-    for (int p = begin; p < end; ++p) scan(p, narrow, chunk_pairs_[t]);
-  }
-  append_chunks(chunks, out);
-}
-
-void ContactDetector::append_chunks(int chunks, Contacts& out) {
-  for (int t = 0; t < chunks; ++t) {
-    const Contacts& found = chunk_contacts_[t];
-    const int offset = out.size();
-    const auto append = [](auto& to, const auto& from) { to.insert(to.end(), from.begin(), from.end()); };
-    append(out.body_i, found.body_i);
-    append(out.body_j, found.body_j);
-    append(out.px, found.px);
-    append(out.py, found.py);
-    append(out.nx, found.nx);
-    append(out.ny, found.ny);
-    append(out.gap, found.gap);
-    append(out.type, found.type);
-    append(out.key, found.key);
-    append(out.rn, found.rn);
-    append(out.rt, found.rt);
-    for (const int g : found.group) out.group.push_back(g + offset);
-    stats_.candidate_pairs += chunk_pairs_[t];
-  }
+  if (np > 0)
+    over_particle_chunks(np, threads, bodies, axis_x_.data(), axis_y_.data(), options, out, chunk_contacts_,
+                         chunk_pairs_, stats_.candidate_pairs, scan);
 }
 
 void detect_contacts_brute_force(const Bodies& bodies, const DetectionOptions& options, Contacts& out) {

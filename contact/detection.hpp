@@ -77,18 +77,15 @@ class ContactDetector {
   bool list_holds(const Bodies& bodies, const DetectionOptions& options) const;
   // The listed pairs through the narrow phase.
   void test_listed(const Bodies& bodies, const DetectionOptions& options, Contacts& out, int threads);
-  // Appends the chunks' contacts to `out` in chunk order (group indices shifted).
-  void append_chunks(int chunks, Contacts& out);
 
   long long rebuilds_ = 0;
   int last_cells_x_ = 0, last_cells_y_ = 0;
   // Buffers kept between calls (no allocation in steady state).
   std::vector<int> cell_start_, cell_items_, body_cell_;  // grid: cell c holds cell_items_[cell_start_[c] ..]
   std::vector<int> particles_, walls_;                     // body indices by kind
-  std::vector<int> partners_;                              // bodies j tested against the current i
   std::vector<double> axis_x_, axis_y_;                    // each body's unit core axis
   std::vector<Contacts> chunk_contacts_;                   // parallel detection: each chunk's contacts,
-  std::vector<std::vector<int>> chunk_partners_;           // partners
+  std::vector<std::vector<int>> chunk_partners_;           // partners (bodies j tested against the current i)
   std::vector<long long> chunk_pairs_;                     // and candidate pairs
   // The Verlet list: particle particles_[p] is tested against near_items_[near_start_[p] ..
   // near_start_[p + 1]) (increasing body index), the pairs whose core gap was below
@@ -96,7 +93,7 @@ class ContactDetector {
   bool list_valid_ = false;
   double list_reach_ = 0.0, list_skin_ = 0.0;              // m
   std::vector<int> near_start_, near_items_, near_count_;  // np + 1, listed pairs, np
-  std::vector<std::vector<int>> chunk_near_;               // parallel build: each chunk's listed partners
+  std::vector<std::vector<int>> chunk_near_;               // the build: each chunk's listed partners
   std::vector<double> list_x_, list_y_, list_theta_;       // positions at the build (m, rad), per body
   std::vector<double> list_radius_, list_half_length_;     // shapes at the build: a change rebuilds
   std::vector<ShapeKind> list_shape_;
