@@ -960,8 +960,6 @@ struct Anderson {
     double& new_sq;   // ||dF_new||^2
     double& new_f;    // dF_new . f
   };
-  // f = weight (S(r) - r_before), the new difference columns dF_new = f - f_prev and
-  // dG_new = S(r) - g_prev, the sums, then f_prev = f and g_prev = S(r).
   // Two lanes (SSE2, the x86-64 baseline) of the passes' sums: each sum is kept as two
   // partial sums (even and odd entries) added at the end, so the loops vectorise without
   // -ffast-math; loads and stores by memcpy (no alignment assumed).
@@ -973,6 +971,8 @@ struct Anderson {
   }
   static void store(double* p, Lanes x) { std::memcpy(p, &x, sizeof x); }
 
+  // f = weight (S(r) - r_before), the new difference columns dF_new = f - f_prev and
+  // dG_new = S(r) - g_prev, the sums, then f_prev = f and g_prev = S(r).
   template <int O>
   void first_pass(const Vector& r_before, const Vector& r, const int* others, Sums& out) {
     const Eigen::Index n = r.size();
@@ -1156,7 +1156,7 @@ struct Anderson {
     }
     // Pass 3: v follows (dV gamma), r_a is projected on K_a where it left it, and v gets
     // G_a times what the projection moved.
-    if (v != nullptr) mix_any(*v, dV);
+    if (v != nullptr) mix_any(*v, dV);  // (its norm unused: a few flops beside the loads)
     const int nc = static_cast<int>(mu.size());
     for (int a = 0; a < nc; ++a) {
       double* ra = r.data() + a * D;
