@@ -35,15 +35,11 @@ class NarrowPhase {
 
   // Contacts of the pair (i, j) into `out`: i a particle, j a particle of higher index or a wall.
   void test(int i, int j) {
-    const CoreSegment a = segment(i), b = segment(j);
-    const double radius_i = bodies_.radius[i], radius_j = bodies_.radius[j];
-    const double reach = radius_i + radius_j + alert_;
-    // i's centre in j's frame: (along, across) with the side normal perp_j = (-u_jy, u_jx).
-    const double rx = a.cx - b.cx, ry = a.cy - b.cy;
-    const double along = rx * b.ux + ry * b.uy;
-    const double across = ry * b.ux - rx * b.uy;
-    // Prefilter: a contact needs i's centre inside j's core box grown by h_i + reach.
-    if (std::abs(across) >= a.half_length + reach || std::abs(along) >= a.half_length + b.half_length + reach) return;
+    const PairFrame f = frame(i, j, alert_);
+    if (!f.in_box) return;
+    const CoreSegment& a = f.a;
+    const CoreSegment& b = f.b;
+    const double radius_i = f.radius_i, radius_j = f.radius_j, along = f.along, across = f.across;
 
     const auto [s, t] = closest_segment_parameters(a, b);
     const double pix = a.cx + s * a.ux, piy = a.cy + s * a.uy;  // closest core points
@@ -117,23 +113,36 @@ class NarrowPhase {
     }
   }
 
-  // True when the cores of i and j are closer than R'_i + R'_j + limit (the test's first
-  // two filters, with `limit` for the alert distance): the Verlet list's criterion.
+  // True when the cores of i and j are closer than R'_i + R'_j + limit (the test's
+  // prefilter and distance, with `limit` for the alert distance): the Verlet list's criterion.
   bool near(int i, int j, double limit) const {
-    const CoreSegment a = segment(i), b = segment(j);
-    const double radius_i = bodies_.radius[i], radius_j = bodies_.radius[j];
-    const double reach = radius_i + radius_j + limit;
-    const double rx = a.cx - b.cx, ry = a.cy - b.cy;
-    const double along = rx * b.ux + ry * b.uy;
-    const double across = ry * b.ux - rx * b.uy;
-    if (std::abs(across) >= a.half_length + reach || std::abs(along) >= a.half_length + b.half_length + reach)
-      return false;
-    const auto [s, t] = closest_segment_parameters(a, b);
-    const double dx = a.cx + s * a.ux - (b.cx + t * b.ux), dy = a.cy + s * a.uy - (b.cy + t * b.uy);
-    return std::sqrt(dx * dx + dy * dy) - radius_i - radius_j < limit;
+    const PairFrame f = frame(i, j, limit);
+    if (!f.in_box) return false;
+    const auto [s, t] = closest_segment_parameters(f.a, f.b);
+    const double dx = f.a.cx + s * f.a.ux - (f.b.cx + t * f.b.ux), dy = f.a.cy + s * f.a.uy - (f.b.cy + t * f.b.uy);
+    return std::sqrt(dx * dx + dy * dy) - f.radius_i - f.radius_j < limit;
   }
 
  private:
+  // The pair in j's frame: i's centre at (along, across), the side normal perp_j =
+  // (-u_jy, u_jx); in_box: i's centre inside j's core box grown by h_i + R'_i + R'_j +
+  // limit, which a contact within `limit` needs (the prefilter).
+  struct PairFrame {
+    CoreSegment a, b;
+    double radius_i, radius_j, along, across;
+    bool in_box;
+  };
+  PairFrame frame(int i, int j, double limit) const {
+    PairFrame f{segment(i), segment(j), bodies_.radius[i], bodies_.radius[j], 0.0, 0.0, false};
+    const double reach = f.radius_i + f.radius_j + limit;
+    const double rx = f.a.cx - f.b.cx, ry = f.a.cy - f.b.cy;
+    f.along = rx * f.b.ux + ry * f.b.uy;
+    f.across = ry * f.b.ux - rx * f.b.uy;
+    f.in_box = !(std::abs(f.across) >= f.a.half_length + reach ||
+                 std::abs(f.along) >= f.a.half_length + f.b.half_length + reach);
+    return f;
+  }
+
   // A cap-against-core candidate: the points p (on i's core) and q (on j's core).
   struct Candidate {
     double px, py, qx, qy, nx, ny, distance;
