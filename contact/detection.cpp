@@ -266,7 +266,7 @@ void over_particle_chunks(int np, int threads, const Bodies& bodies, const doubl
 // their order are those of the grid, bit for bit.
 void ContactDetector::detect(const Bodies& bodies, const DetectionOptions& options, Contacts& out, int threads) {
   out.clear();
-  const long long rebuilds = rebuilds_;
+  const DetectionStats previous = stats_;  // the grid's size and the rebuild count carry over
   stats_ = {};
   const int n = bodies.size();
   axis_x_.resize(n);
@@ -277,20 +277,17 @@ void ContactDetector::detect(const Bodies& bodies, const DetectionOptions& optio
   }
   threads = thread_count(threads);
   if (options.verlet_skin > 0.0 && list_holds(bodies, options)) {
-    stats_.cells_x = last_cells_x_;
-    stats_.cells_y = last_cells_y_;
+    stats_.cells_x = previous.cells_x;
+    stats_.cells_y = previous.cells_y;
     stats_.listed_pairs = static_cast<long long>(near_items_.size());
-    stats_.rebuilds = rebuilds;
+    stats_.rebuilds = previous.rebuilds;
     test_listed(bodies, options, out, threads);
     return;
   }
-  rebuilds_ = rebuilds + 1;
-  stats_.rebuilds = rebuilds_;
+  stats_.rebuilds = previous.rebuilds + 1;
   stats_.list_rebuilt = true;
   list_valid_ = false;
   grid_pass(bodies, options, out, threads);
-  last_cells_x_ = stats_.cells_x;
-  last_cells_y_ = stats_.cells_y;
   if (!(options.verlet_skin > 0.0)) return;
   // Record the list's reference state, then test its pairs for this call.
   list_valid_ = true;

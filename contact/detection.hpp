@@ -78,8 +78,6 @@ class ContactDetector {
   // The listed pairs through the narrow phase.
   void test_listed(const Bodies& bodies, const DetectionOptions& options, Contacts& out, int threads);
 
-  long long rebuilds_ = 0;
-  int last_cells_x_ = 0, last_cells_y_ = 0;
   // Buffers kept between calls (no allocation in steady state).
   std::vector<int> cell_start_, cell_items_, body_cell_;  // grid: cell c holds cell_items_[cell_start_[c] ..]
   std::vector<int> particles_, walls_;                     // body indices by kind
