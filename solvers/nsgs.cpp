@@ -59,6 +59,16 @@ class NsgsSolver final : public Solver {
                  SolveMonitor& monitor, SolverReport& report) override;
 };
 
+// Two lanes of doubles (SSE2, the x86-64 baseline; GCC vector types), loaded and stored by
+// memcpy (no alignment assumed).
+using Lanes = double __attribute__((vector_size(16)));
+inline Lanes load(const double* p) {
+  Lanes x;
+  std::memcpy(&x, p, sizeof x);
+  return x;
+}
+inline void store(double* p, Lanes x) { std::memcpy(p, &x, sizeof x); }
+
 // W as block rows (formulation/block_matrix.hpp): the update of contact a reads row a.
 template <int D>
 struct BlockRows {
@@ -71,16 +81,65 @@ struct BlockRows {
   }
   // b = q_a + sum_{c != a} W_ac r_c.
   void local_free_velocity(int a, const double* q, const double* r, double* b) const {
+    if constexpr (D == 2) {
+      local_free_velocity_2d(a, q, r, b);
+      return;
+    }
+    // One partial sum per entry of the block (d^2 independent chains, one addition per
+    // block each, instead of d chains of d additions per block), added per row at the end.
     constexpr int DD = D * D;
-    for (int i = 0; i < D; ++i) b[i] = q[a * D + i];
+    double sum[DD] = {};
     const int diag = W.diagonal[a];
     for (int k = W.row_start[a]; k < W.row_start[a + 1]; ++k) {
       if (k == diag) continue;
       const double* blk = W.values.data() + static_cast<std::size_t>(k) * DD;
       const double* rc = r + W.column[k] * D;
       for (int i = 0; i < D; ++i)
-        for (int j = 0; j < D; ++j) b[i] += blk[i * D + j] * rc[j];
+        for (int j = 0; j < D; ++j) sum[i * D + j] += blk[i * D + j] * rc[j];
     }
+    for (int i = 0; i < D; ++i) {
+      double row = 0.0;
+      for (int j = 0; j < D; ++j) row += sum[i * D + j];
+      b[i] = q[a * D + i] + row;
+    }
+  }
+  // The same sum in 2D, in two lanes: W_ac's row i times r_c is one product of two lanes,
+  // kept in four partial sums (rows 0 and 1, even and odd blocks) added at the end. The
+  // additions then chain over half the row's blocks instead of twice its blocks (one
+  // scalar sum per row, two products per block), and the diagonal block is skipped by
+  // splitting the row around it instead of a test per block.
+  [[gnu::always_inline]] void local_free_velocity_2d(int a, const double* q, const double* r, double* b) const {
+    const double* values = W.values.data();
+    const int* column = W.column.data();
+    const Lanes zero = {0.0, 0.0};
+    Lanes even0 = zero, even1 = zero, odd0 = zero, odd1 = zero;
+    auto add = [&](int begin, int end) {
+      int k = begin;
+      for (; k + 1 < end; k += 2) {
+        const double* e = values + static_cast<std::size_t>(k) * 4;
+        const Lanes re = load(r + 2 * column[k]), ro = load(r + 2 * column[k + 1]);
+        even0 += load(e) * re;
+        even1 += load(e + 2) * re;
+        odd0 += load(e + 4) * ro;
+        odd1 += load(e + 6) * ro;
+      }
+      if (k < end) {
+        const double* e = values + static_cast<std::size_t>(k) * 4;
+        const Lanes re = load(r + 2 * column[k]);
+        even0 += load(e) * re;
+        even1 += load(e + 2) * re;
+      }
+    };
+    const int diag = W.diagonal[a], start = W.row_start[a], end = W.row_start[a + 1];
+    if (diag < 0) {
+      add(start, end);
+    } else {
+      add(start, diag);
+      add(diag + 1, end);
+    }
+    const Lanes row0 = even0 + odd0, row1 = even1 + odd1;
+    b[0] = q[2 * a] + (row0[0] + row0[1]);
+    b[1] = q[2 * a + 1] + (row1[0] + row1[1]);
   }
   void impulse_changed(int, const double*) {}
   void restart(const double*) {}
@@ -960,16 +1019,8 @@ struct Anderson {
     double& new_sq;   // ||dF_new||^2
     double& new_f;    // dF_new . f
   };
-  // Two lanes (SSE2, the x86-64 baseline) of the passes' sums: each sum is kept as two
-  // partial sums (even and odd entries) added at the end, so the loops vectorise without
-  // -ffast-math; loads and stores by memcpy (no alignment assumed).
-  using Lanes = double __attribute__((vector_size(16)));
-  static Lanes load(const double* p) {
-    Lanes x;
-    std::memcpy(&x, p, sizeof x);
-    return x;
-  }
-  static void store(double* p, Lanes x) { std::memcpy(p, &x, sizeof x); }
+  // The passes' sums in two lanes (Lanes above): each sum is kept as two partial sums
+  // (even and odd entries) added at the end, so the loops vectorise without -ffast-math.
 
   // f = weight (S(r) - r_before), the new difference columns dF_new = f - f_prev and
   // dG_new = S(r) - g_prev, the sums, then f_prev = f and g_prev = S(r).
