@@ -143,7 +143,13 @@ struct BlockRows {
   }
   void impulse_changed(int, const double*) {}
   void restart(const double*) {}
-  void prefetch(int) const {}
+  // Software prefetch of row a's blocks and column indices, a few updates ahead.
+  void prefetch(int a) const {
+    const char* begin = reinterpret_cast<const char*>(W.values.data() + static_cast<std::size_t>(W.row_start[a]) * D * D);
+    const char* end = reinterpret_cast<const char*>(W.values.data() + static_cast<std::size_t>(W.row_start[a + 1]) * D * D);
+    for (const char* p = begin; p < end; p += 64) __builtin_prefetch(p);
+    __builtin_prefetch(W.column.data() + W.row_start[a]);
+  }
   Vector* velocity() { return nullptr; }  // no state besides r
   // u = W r + q, block rows over `threads` threads (the same bits for any count).
   void velocities(const double* r, const Vector& q, Vector& u, int threads) {
