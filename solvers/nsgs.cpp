@@ -264,52 +264,73 @@ struct PackedFactors {
     double h[D][K];  // H_a^T: h[i][k] = H(dof[k], D a + i)
   };
   std::vector<Record> records;     // nc
-  std::vector<double> g;           // nc * D * K: G_a^T like h (only when !diagonal_mass)
+  std::vector<double> g;           // nc * D * K: G_a^T like h (only when !diagonal_mass; else empty)
   Vector inverse_mass;             // ndof + 1: G = diag(inverse_mass) H (when diagonal_mass; last: 0)
   std::vector<double> diagonal;    // nc * d * d: W_aa = H_a^T G_a, row-major
   std::vector<char> has_diagonal;  // nc: H_a has an entry
   bool ok = true;                  // every contact has at most K DOFs
+  int most_dofs = 0;               // the most DOFs of one contact (when ok)
   bool diagonal_mass = true;       // G = diag(inverse_mass) H on every entry (relative 1e-12)
 
   PackedFactors(const DelassusFactors& factors, int nc) {
     const SparseMatrix& H = factors.H;
     const SparseMatrix& G = factors.G;
     const int ndof = static_cast<int>(H.rows());
+    const int* ho = H.outerIndexPtr();
+    const int* hi = H.innerIndexPtr();
+    const double* hv = H.valuePtr();
+    const int* go = G.outerIndexPtr();
+    const int* gi = G.innerIndexPtr();
+    const double* gv = G.valuePtr();
     records.resize(nc);
-    g.assign(static_cast<std::size_t>(nc) * D * K, 0.0);
-    diagonal.assign(static_cast<std::size_t>(nc) * D * D, 0.0);
-    has_diagonal.assign(nc, 0);
+    diagonal.resize(static_cast<std::size_t>(nc) * D * D);
+    has_diagonal.resize(nc);
     inverse_mass.setZero(ndof + 1);
     std::vector<char> mass_known(ndof, 0);
+    // Contact a's G_a^T, like h, into out (D x K); false where G touches a DOF beyond K.
+    auto gather_g = [&](int a, int& count, double* out) {
+      Record& rec = records[a];
+      for (int i = 0; i < D * K; ++i) out[i] = 0.0;
+      for (int i = 0; i < D; ++i)
+        for (int p = go[D * a + i]; p < go[D * a + i + 1]; ++p) {
+          int k = 0;
+          while (k < count && rec.dof[k] != gi[p]) ++k;
+          if (k == count) {
+            if (count == K) return false;
+            rec.dof[count++] = gi[p];
+          }
+          out[i * K + k] += gv[p];
+        }
+      return true;
+    };
+    double ga_local[D * K];
     for (int a = 0; a < nc && ok; ++a) {
       Record& rec = records[a];
-      double* ga = g.data() + static_cast<std::size_t>(a) * D * K;
       int count = 0;
       for (int k = 0; k < K; ++k) rec.dof[k] = ndof;
       for (int i = 0; i < D; ++i)
         for (int k = 0; k < K; ++k) rec.h[i][k] = 0.0;
-      auto slot = [&](int dof) {
-        for (int k = 0; k < count; ++k)
-          if (rec.dof[k] == dof) return k;
-        if (count == K) return -1;
-        rec.dof[count] = dof;
-        return count++;
-      };
-      for (int i = 0; i < D && ok; ++i) {
-        const int c = D * a + i;
-        for (SparseMatrix::InnerIterator it(H, c); it && ok; ++it) {
-          const int k = slot(static_cast<int>(it.row()));
-          if (k < 0) ok = false;
-          else rec.h[i][k] += it.value();
+      for (int i = 0; i < D && ok; ++i)
+        for (int p = ho[D * a + i]; p < ho[D * a + i + 1]; ++p) {
+          int k = 0;
+          while (k < count && rec.dof[k] != hi[p]) ++k;
+          if (k == count) {
+            if (count == K) {
+              ok = false;
+              break;
+            }
+            rec.dof[count++] = hi[p];
+          }
+          rec.h[i][k] += hv[p];
         }
-        for (SparseMatrix::InnerIterator it(G, c); it && ok; ++it) {
-          const int k = slot(static_cast<int>(it.row()));
-          if (k < 0) ok = false;
-          else ga[i * K + k] += it.value();
-        }
-        has_diagonal[a] = has_diagonal[a] || H.outerIndexPtr()[c + 1] > H.outerIndexPtr()[c];
+      // G_a is kept only once M is known not to be diagonal (g then holds every contact's).
+      double* ga = diagonal_mass ? ga_local : g.data() + static_cast<std::size_t>(a) * D * K;
+      if (!ok || !gather_g(a, count, ga)) {
+        ok = false;
+        break;
       }
-      if (!ok) break;
+      has_diagonal[a] = ho[D * a + D] > ho[D * a];
+      most_dofs = std::max(most_dofs, count);
       // Padding reads and adds 0 to the record's first DOF: a padded slot pointing at a
       // slot shared by every record would chain all updates through one memory word.
       if (count > 0)
@@ -324,20 +345,30 @@ struct PackedFactors {
       for (int k = 0; k < count && diagonal_mass; ++k) {
         const int dof = rec.dof[k];
         for (int i = 0; i < D && diagonal_mass; ++i) {
-          const double h = rec.h[i][k], gv = ga[i * K + k];
+          const double h = rec.h[i][k], gk = ga[i * K + k];
           if (h == 0.0) {
-            diagonal_mass = gv == 0.0;
+            diagonal_mass = gk == 0.0;
             continue;
           }
           if (!mass_known[dof]) {
-            inverse_mass[dof] = gv / h;
+            inverse_mass[dof] = gk / h;
             mass_known[dof] = 1;
           }
-          diagonal_mass = std::abs(gv - inverse_mass[dof] * h) <= 1e-12 * std::abs(gv);
+          diagonal_mass = std::abs(gk - inverse_mass[dof] * h) <= 1e-12 * std::abs(gk);
+        }
+      }
+      if (!diagonal_mass && ga == ga_local) {
+        // M is not diagonal after all: keep G_b for every contact so far (their records'
+        // DOFs are complete: G touched no DOF beyond H's while M looked diagonal).
+        g.assign(static_cast<std::size_t>(nc) * D * K, 0.0);
+        for (int b = 0; b <= a; ++b) {
+          int distinct = 0;
+          while (distinct < K && (distinct == 0 || records[b].dof[distinct] != records[b].dof[0])) ++distinct;
+          if (records[b].dof[0] == ndof) distinct = 0;
+          gather_g(b, distinct, g.data() + static_cast<std::size_t>(b) * D * K);
         }
       }
     }
-    if (diagonal_mass) std::vector<double>().swap(g);
   }
 };
 
@@ -1444,26 +1475,9 @@ constexpr int small_record() { return D == 3 ? 6 : 4; }
 template <int D>
 constexpr int large_record() { return D == 3 ? 12 : 6; }
 
-// The largest number of distinct DOFs that one contact's columns of H and G touch.
-int most_dofs_per_contact(const DelassusFactors& factors, int d, int nc) {
-  int most = 0;
-  std::vector<int> seen;
-  for (int a = 0; a < nc; ++a) {
-    seen.clear();
-    for (const SparseMatrix* m : {&factors.H, &factors.G})
-      for (int i = 0; i < d; ++i)
-        for (SparseMatrix::InnerIterator it(*m, d * a + i); it; ++it)
-          if (std::find(seen.begin(), seen.end(), static_cast<int>(it.row())) == seen.end())
-            seen.push_back(static_cast<int>(it.row()));
-    most = std::max(most, static_cast<int>(seen.size()));
-  }
-  return most;
-}
-
 template <int D, int K>
-Vector solve_packed(const LocalProblem& problem, const SolverOptions& options, const Vector& warm_start,
-                    SolveMonitor& monitor, SolverReport& report, const Colouring* given) {
-  const PackedFactors<D, K> packed(problem.factors, problem.contacts());
+Vector solve_packed(const PackedFactors<D, K>& packed, const LocalProblem& problem, const SolverOptions& options,
+                    const Vector& warm_start, SolveMonitor& monitor, SolverReport& report, const Colouring* given) {
   if (packed.diagonal_mass) {
     Packed<D, K, true> op(packed);
     return solve_fixed<D>(problem, options, warm_start, op, monitor, report, given);
@@ -1547,11 +1561,12 @@ Vector solve_dimension(const LocalProblem& problem, const SolverOptions& options
     // Rigid bodies: two bodies' DOFs per contact, packed in records of K slots: 4 (2D
     // without rotations) or 6 (with), 6 or 12 in 3D; more DOFs per contact: CSC.
     if (options.nsgs.pack_factors) {
-      const int most = most_dofs_per_contact(problem.factors, D, problem.contacts());
-      if (most <= small_record<D>())
-        return solve_packed<D, small_record<D>()>(problem, options, warm_start, monitor, report, given);
-      if (most <= large_record<D>())
-        return solve_packed<D, large_record<D>()>(problem, options, warm_start, monitor, report, given);
+      const PackedFactors<D, large_record<D>()> packed(problem.factors, problem.contacts());
+      if (packed.ok && packed.most_dofs <= small_record<D>()) {
+        const PackedFactors<D, small_record<D>()> small(problem.factors, problem.contacts());
+        return solve_packed(small, problem, options, warm_start, monitor, report, given);
+      }
+      if (packed.ok) return solve_packed(packed, problem, options, warm_start, monitor, report, given);
     }
     Factored<D> op(problem.factors, problem.contacts());
     return solve_fixed<D>(problem, options, warm_start, op, monitor, report, given);

@@ -124,9 +124,11 @@ TEST_CASE("nsgs on factors that do not pack: more DOFs per contact than a rigid 
           "[nsgs][factors]") {
   // 2D, 4 contacts on 9 generalised velocities; every contact touches all 9 (a deformable
   // body's nodes: more than the 6 of two rigid bodies), or (full_mass) 3 bodies' worth
-  // with a non-diagonal M.
-  const bool full_mass = GENERATE(false, true);
-  INFO((full_mass ? "block mass" : "9 DOFs per contact"));
+  // with a non-diagonal M: on every body, or on the last body only (the first contact
+  // then sees a diagonal M, the second does not: the packing keeps G from there on).
+  const int mass = GENERATE(0, 1, 2);
+  const bool full_mass = mass > 0;
+  INFO((mass == 0 ? "9 DOFs per contact" : mass == 1 ? "block mass" : "block mass on the last body"));
   std::mt19937_64 rng(7);
   std::normal_distribution<double> N(0.0, 1.0);
   const int ndof = 9, nc = 4;
@@ -141,6 +143,7 @@ TEST_CASE("nsgs on factors that do not pack: more DOFs per contact than a rigid 
     for (int b = 0; b < 3; ++b) {
       Eigen::Matrix3d R = Eigen::Matrix3d::Random();
       Minv.block<3, 3>(3 * b, 3 * b) = R * R.transpose() + Eigen::Matrix3d::Identity();
+      if (mass == 2 && b < 2) Minv.block<3, 3>(3 * b, 3 * b) = Eigen::Matrix3d::Identity();
     }
   } else {
     for (int i = 0; i < ndof; ++i) Minv(i, i) = 0.5 + std::abs(N(rng));
