@@ -17,45 +17,55 @@ BlockSparseMatrix BlockSparseMatrix::from_sparse(const SparseMatrix& W, int d) {
   const int nc = B.block_rows;
   const int dd = d * d;
 
-  // Pass 1: the block pattern, row by row, from a row-major copy of W.
-  Eigen::SparseMatrix<double, Eigen::RowMajor, int> Wr(W);
-  Wr.makeCompressed();
-  B.row_start.assign(nc + 1, 0);
-  B.diagonal.assign(nc, -1);
-  std::vector<int> last_seen(nc, -1);  // block column -> last block row that used it
-  std::vector<int> row_columns;
-  for (int a = 0; a < nc; ++a) {
-    row_columns.clear();
-    for (int k = 0; k < d; ++k) {
-      const int row = a * d + k;
-      for (int p = Wr.outerIndexPtr()[row]; p < Wr.outerIndexPtr()[row + 1]; ++p) {
-        const int b = Wr.innerIndexPtr()[p] / d;
-        if (last_seen[b] != a) {
-          last_seen[b] = a;
-          row_columns.push_back(b);
+  // From W's columns (CSC) without a row-major copy: (1) the block pattern per block
+  // column (the block rows its d columns touch, sorted), (2) its transpose by counting,
+  // which lists each block row's columns in increasing order, (3) the values, each entry
+  // into its block through the slot of its block row in the current block column.
+  const int* outer = W.outerIndexPtr();
+  const int* inner = W.innerIndexPtr();
+  const double* value = W.valuePtr();
+  const bool compressed = W.isCompressed();
+  const int* inner_end = compressed ? nullptr : W.innerNonZeroPtr();
+  auto column_end = [&](int c) { return compressed ? outer[c + 1] : outer[c] + inner_end[c]; };
+  std::vector<int> column_start(nc + 1, 0), column_rows;  // block column b: block rows, sorted
+  std::vector<int> last_seen(nc, -1);                     // block row -> last block column that used it
+  for (int b = 0; b < nc; ++b) {
+    const std::size_t first = column_rows.size();
+    for (int j = 0; j < d; ++j)
+      for (int p = outer[b * d + j]; p < column_end(b * d + j); ++p) {
+        const int a = inner[p] / d;
+        if (last_seen[a] != b) {
+          last_seen[a] = b;
+          column_rows.push_back(a);
         }
       }
-    }
-    std::sort(row_columns.begin(), row_columns.end());
-    B.row_start[a + 1] = B.row_start[a] + static_cast<int>(row_columns.size());
-    B.column.insert(B.column.end(), row_columns.begin(), row_columns.end());
+    std::sort(column_rows.begin() + static_cast<std::ptrdiff_t>(first), column_rows.end());
+    column_start[b + 1] = static_cast<int>(column_rows.size());
   }
-  // Pass 2: values into their blocks.
-  B.values.assign(static_cast<std::size_t>(B.column.size()) * dd, 0.0);
-  for (int a = 0; a < nc; ++a) {
-    const int begin = B.row_start[a], end = B.row_start[a + 1];
-    for (int k = begin; k < end; ++k)
-      if (B.column[k] == a) B.diagonal[a] = k;
-    for (int i = 0; i < d; ++i) {
-      const int row = a * d + i;
-      for (int p = Wr.outerIndexPtr()[row]; p < Wr.outerIndexPtr()[row + 1]; ++p) {
-        const int col = Wr.innerIndexPtr()[p];
-        const int b = col / d;
-        const int k = static_cast<int>(
-            std::lower_bound(B.column.begin() + begin, B.column.begin() + end, b) - B.column.begin());
-        B.values[static_cast<std::size_t>(k) * dd + i * d + (col - b * d)] += Wr.valuePtr()[p];
-      }
+  const std::size_t nnzb = column_rows.size();
+  B.row_start.assign(nc + 1, 0);
+  B.diagonal.assign(nc, -1);
+  for (const int a : column_rows) ++B.row_start[a + 1];
+  for (int a = 0; a < nc; ++a) B.row_start[a + 1] += B.row_start[a];
+  B.column.resize(nnzb);
+  std::vector<int> next(B.row_start.begin(), B.row_start.end() - 1);  // next free block of each row
+  std::vector<int> block_of(nnzb);                                     // column-list entry -> block k
+  for (int b = 0; b < nc; ++b)
+    for (int e = column_start[b]; e < column_start[b + 1]; ++e) {
+      const int a = column_rows[e], k = next[a]++;
+      B.column[k] = b;
+      block_of[e] = k;
+      if (a == b) B.diagonal[a] = k;
     }
+  B.values.assign(nnzb * dd, 0.0);
+  std::vector<int> slot(nc, -1);  // block row -> its block in the current block column
+  for (int b = 0; b < nc; ++b) {
+    for (int e = column_start[b]; e < column_start[b + 1]; ++e) slot[column_rows[e]] = block_of[e];
+    for (int j = 0; j < d; ++j)
+      for (int p = outer[b * d + j]; p < column_end(b * d + j); ++p) {
+        const int i = inner[p], a = i / d;
+        B.values[static_cast<std::size_t>(slot[a]) * dd + (i - a * d) * d + j] += value[p];
+      }
   }
   return B;
 }

@@ -8,7 +8,8 @@
 using namespace nscd;
 
 TEST_CASE("block matrix reproduces W x and finds the diagonal blocks", "[block]") {
-  for (int d : {2, 3}) {
+  const bool compressed = GENERATE(true, false);  // W as stored, or with free room in its columns
+  for (int d : {1, 2, 3}) {
     const int nc = 40;
     std::mt19937_64 rng(7 + d);
     std::uniform_real_distribution<double> U(-1.0, 1.0);
@@ -22,12 +23,19 @@ TEST_CASE("block matrix reproduces W x and finds the diagonal blocks", "[block]"
     for (int k = 0; k < 200; ++k) t.emplace_back(C(rng) * d + k % d, C(rng) * d + (k / 3) % d, U(rng));
     SparseMatrix W(d * nc, d * nc);
     W.setFromTriplets(t.begin(), t.end());
+    if (!compressed) {
+      W.reserve(Eigen::VectorXi::Constant(d * nc, 2));  // room left in every column
+      W.coeffRef(0, d * nc - 1) += 0.5;                 // and an entry inserted in one
+      REQUIRE(!W.isCompressed());
+    }
     const BlockSparseMatrix B = BlockSparseMatrix::from_sparse(W, d);
     REQUIRE(B.block_rows == nc);
     Vector x = Vector::Random(d * nc), y(d * nc);
     B.multiply(x.data(), y.data());
     const Vector expected = W * x;
     CHECK((y - expected).norm() <= 1e-13 * expected.norm());
+    for (int a = 0; a < nc; ++a)  // each block row's columns in increasing order
+      for (int k = B.row_start[a] + 1; k < B.row_start[a + 1]; ++k) REQUIRE(B.column[k - 1] < B.column[k]);
     for (int a = 0; a < nc; ++a) {
       if (a == 5) continue;
       REQUIRE(B.diagonal[a] >= 0);
