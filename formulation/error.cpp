@@ -55,8 +55,9 @@ NaturalMap natural_map_fixed(const Vector& mu, const Vector& r, const Vector& u,
     for (int a = b * kSumBlock; a < end; ++a) {
       const double sq = natural_map_contact<D>(rp + D * a, up + D * a, mp[a]);
       p.squared_norm += sq;
-      p.max_contact = std::max(p.max_contact, std::sqrt(sq));
+      p.max_contact = std::max(p.max_contact, sq);  // the largest ||F_a||^2; its root below
     }
+    p.max_contact = std::sqrt(p.max_contact);  // sqrt is monotone and exact: the same max as per contact
     partial[b] = p;
   }
   NaturalMap out;
