@@ -287,18 +287,22 @@ struct PackedFactors {
     has_diagonal.resize(nc);
     inverse_mass.setZero(ndof + 1);
     std::vector<char> mass_known(ndof, 0);
+    // The slot of `dof` in a record of `count` distinct DOFs, added if new; -1 when full.
+    auto slot_of = [](Record& rec, int& count, int dof) {
+      int k = 0;
+      while (k < count && rec.dof[k] != dof) ++k;
+      if (k < count) return k;
+      if (count == K) return -1;
+      rec.dof[count] = dof;
+      return count++;
+    };
     // Contact a's G_a^T, like h, into out (D x K); false where G touches a DOF beyond K.
     auto gather_g = [&](int a, int& count, double* out) {
-      Record& rec = records[a];
       for (int i = 0; i < D * K; ++i) out[i] = 0.0;
       for (int i = 0; i < D; ++i)
         for (int p = go[D * a + i]; p < go[D * a + i + 1]; ++p) {
-          int k = 0;
-          while (k < count && rec.dof[k] != gi[p]) ++k;
-          if (k == count) {
-            if (count == K) return false;
-            rec.dof[count++] = gi[p];
-          }
+          const int k = slot_of(records[a], count, gi[p]);
+          if (k < 0) return false;
           out[i * K + k] += gv[p];
         }
       return true;
@@ -311,17 +315,10 @@ struct PackedFactors {
       for (int i = 0; i < D; ++i)
         for (int k = 0; k < K; ++k) rec.h[i][k] = 0.0;
       for (int i = 0; i < D && ok; ++i)
-        for (int p = ho[D * a + i]; p < ho[D * a + i + 1]; ++p) {
-          int k = 0;
-          while (k < count && rec.dof[k] != hi[p]) ++k;
-          if (k == count) {
-            if (count == K) {
-              ok = false;
-              break;
-            }
-            rec.dof[count++] = hi[p];
-          }
-          rec.h[i][k] += hv[p];
+        for (int p = ho[D * a + i]; p < ho[D * a + i + 1] && ok; ++p) {
+          const int k = slot_of(rec, count, hi[p]);
+          if (k < 0) ok = false;
+          else rec.h[i][k] += hv[p];
         }
       // G_a is kept only once M is known not to be diagonal (g then holds every contact's).
       double* ga = diagonal_mass ? ga_local : g.data() + static_cast<std::size_t>(a) * D * K;
