@@ -272,7 +272,19 @@ struct PackedFactors {
   int most_dofs = 0;               // the most DOFs of one contact (when ok)
   bool diagonal_mass = true;       // G = diag(inverse_mass) H on every entry (relative 1e-12)
 
+  // Packed on the guess that M is diagonal (G not stored); where it is not, packed again
+  // with G's blocks kept.
   PackedFactors(const DelassusFactors& factors, int nc) {
+    pack(factors, nc, false);
+    if (ok && !diagonal_mass) pack(factors, nc, true);
+  }
+
+ private:
+  void pack(const DelassusFactors& factors, int nc, bool keep_g) {
+    ok = true;
+    most_dofs = 0;
+    diagonal_mass = true;
+    if (keep_g) g.assign(static_cast<std::size_t>(nc) * D * K, 0.0);
     const SparseMatrix& H = factors.H;
     const SparseMatrix& G = factors.G;
     const int ndof = static_cast<int>(H.rows());
@@ -320,8 +332,7 @@ struct PackedFactors {
           if (k < 0) ok = false;
           else rec.h[i][k] += hv[p];
         }
-      // G_a is kept only once M is known not to be diagonal (g then holds every contact's).
-      double* ga = diagonal_mass ? ga_local : g.data() + static_cast<std::size_t>(a) * D * K;
+      double* ga = keep_g ? g.data() + static_cast<std::size_t>(a) * D * K : ga_local;
       if (!ok || !gather_g(a, count, ga)) {
         ok = false;
         break;
@@ -354,17 +365,7 @@ struct PackedFactors {
           diagonal_mass = std::abs(gk - inverse_mass[dof] * h) <= 1e-12 * std::abs(gk);
         }
       }
-      if (!diagonal_mass && ga == ga_local) {
-        // M is not diagonal after all: keep G_b for every contact so far (their records'
-        // DOFs are complete: G touched no DOF beyond H's while M looked diagonal).
-        g.assign(static_cast<std::size_t>(nc) * D * K, 0.0);
-        for (int b = 0; b <= a; ++b) {
-          int distinct = 0;
-          while (distinct < K && (distinct == 0 || records[b].dof[distinct] != records[b].dof[0])) ++distinct;
-          if (records[b].dof[0] == ndof) distinct = 0;
-          gather_g(b, distinct, g.data() + static_cast<std::size_t>(b) * D * K);
-        }
-      }
+      if (!diagonal_mass && !keep_g) return;  // packed again with G kept
     }
   }
 };
