@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <vector>
 
@@ -27,6 +28,52 @@ double natural_map_contact(const double* ra, const double* ua, double mu) {
     sq += fk * fk;
   }
   return sq;
+}
+
+// Two contacts of a 2D problem at a time, without a branch: SSE2 lanes (baseline x86-64)
+// through GCC's vector extensions. Lane k holds contact a + k (normal and tangential
+// parts deinterleaved), each of the projection's three cases is computed and the right
+// one selected, so that a contact costs no mispredicted branch (open, sticking and
+// sliding contacts alternate at random in a packing). The same operations as
+// natural_map_contact<2> and friction_cone_projection<2> in every lane: the same bits.
+using Pair = double __attribute__((vector_size(16)));
+using PairMask = long long __attribute__((vector_size(16)));  // a comparison's lanes: all ones or 0
+
+inline Pair load_pair(const double* p) {
+  Pair x;
+  std::memcpy(&x, p, sizeof x);
+  return x;
+}
+inline Pair abs_pair(Pair x) {  // clears the sign bit, as std::abs
+  PairMask bits;
+  std::memcpy(&bits, &x, sizeof x);
+  bits &= PairMask{0x7fffffffffffffffLL, 0x7fffffffffffffffLL};
+  std::memcpy(&x, &bits, sizeof x);
+  return x;
+}
+
+// ||F_a||^2 of contacts a and a + 1 (formulation.md §4), lane by lane.
+inline Pair natural_map_pair_2d(const double* r, const double* u, const double* mu) {
+  const PairMask even = {0, 2}, odd = {1, 3};
+  const Pair r0 = load_pair(r), r1 = load_pair(r + 2), u0 = load_pair(u), u1 = load_pair(u + 2);
+  const Pair rn = __builtin_shuffle(r0, r1, even), rt = __builtin_shuffle(r0, r1, odd);
+  const Pair un = __builtin_shuffle(u0, u1, even), ut = __builtin_shuffle(u0, u1, odd);
+  const Pair m = load_pair(mu);
+  // z = r - (u + s), s = (mu |u_T|, 0)
+  const Pair zn = rn - (un + m * abs_pair(ut));
+  const Pair zt = rt - ut;
+  // Its projection on K (cone.hpp): 0 where mu t <= -z_N, z where t <= mu z_N, else
+  // (a, z_T mu a / t), a = (z_N + mu t) / (1 + mu^2).
+  const Pair t = abs_pair(zt);
+  const PairMask to_zero = m * t <= -zn;
+  const PairMask inside = t <= m * zn;
+  const Pair a = (zn + m * t) / (1.0 + m * m);
+  const Pair scale = m * a / t;  // inf or NaN where t = 0: not selected (t = 0 is a case above)
+  const Pair zero = {0.0, 0.0};
+  const Pair pn = to_zero ? zero : inside ? zn : a;
+  const Pair pt = to_zero ? zero : inside ? zt : zt * scale;
+  const Pair fn = rn - pn, ft = rt - pt;
+  return fn * fn + ft * ft;
 }
 
 // Blocks of kSumBlock contacts, each summed left to right, the block sums added in
@@ -52,7 +99,18 @@ NaturalMap natural_map_fixed(const Vector& mu, const Vector& r, const Vector& u,
   for (int b = 0; b < blocks; ++b) {
     Partial p;
     const int end = std::min(nc, (b + 1) * kSumBlock);
-    for (int a = b * kSumBlock; a < end; ++a) {
+    int a = b * kSumBlock;
+    if constexpr (D == 2) {
+      Pair largest = {0.0, 0.0};
+      for (; a + 2 <= end; a += 2) {
+        const Pair sq = natural_map_pair_2d(rp + 2 * a, up + 2 * a, mp + a);
+        p.squared_norm += sq[0];  // in contact order, as below
+        p.squared_norm += sq[1];
+        largest = largest < sq ? sq : largest;  // std::max per lane (a NaN is skipped, as there)
+      }
+      p.max_contact = std::max(largest[0], largest[1]);
+    }
+    for (; a < end; ++a) {
       const double sq = natural_map_contact<D>(rp + D * a, up + D * a, mp[a]);
       p.squared_norm += sq;
       p.max_contact = std::max(p.max_contact, sq);  // the largest ||F_a||^2; its root below

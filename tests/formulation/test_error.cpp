@@ -1,7 +1,12 @@
 // The error measure (formulation.md §4): zero at exact solutions, positive away from them.
 #include <catch2/catch.hpp>
 
+#include "formulation/cone.hpp"
 #include "formulation/error.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
 
 using namespace nscd;
 
@@ -93,4 +98,50 @@ TEST_CASE("max contact error reveals one bad contact", "[error]") {
   const auto e = local_error(p, r);
   CHECK(e.max_contact == Approx(0.1));
   CHECK(e.error == Approx(0.1 / std::sqrt(double(nc))).epsilon(0.02));
+}
+
+TEST_CASE("2D natural map in two-contact lanes gives the per-contact formula's bits", "[error]") {
+  // natural_map_residual (error.cpp) evaluates 2D contacts two at a time without a branch;
+  // the reference here is formulation.md §4 contact by contact (cone.hpp's projection),
+  // summed left to right: fewer contacts than one summation block (kSumBlock = 2048,
+  // formulation/parallel.hpp). Every regime appears, with t = 0 and an odd count (a tail).
+  const int nc = 1001;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> any(-1.0, 1.0);
+  std::uniform_int_distribution<int> kind(0, 5);
+  Vector r(2 * nc), u(2 * nc), mu(nc);
+  for (int a = 0; a < nc; ++a) {
+    mu[a] = a % 7 == 0 ? 0.0 : 0.1 + 0.5 * std::abs(any(rng));
+    r[2 * a] = any(rng);
+    r[2 * a + 1] = any(rng);
+    u[2 * a] = any(rng);
+    u[2 * a + 1] = any(rng);
+    switch (kind(rng)) {
+      case 0: r[2 * a] = r[2 * a + 1] = 0.0; u[2 * a] = std::abs(u[2 * a]); break;  // open
+      case 1: u[2 * a] = 0.0; u[2 * a + 1] = 0.0; r[2 * a + 1] = 0.0; break;         // t = 0 cases
+      case 2: u[2 * a + 1] = -r[2 * a + 1]; break;                                      // z_T = 2 r_T
+      default: break;
+    }
+  }
+  double squared = 0.0, largest = 0.0;
+  {
+    double sum = 0.0, top = 0.0;
+    for (int a = 0; a < nc; ++a) {
+      const double* ra = r.data() + 2 * a;
+      const double* ua = u.data() + 2 * a;
+      double z[2] = {ra[0] - (ua[0] + mu[a] * std::abs(ua[1])), ra[1] - ua[1]};
+      friction_cone_projection<2>(z, mu[a]);
+      double sq = 0.0;
+      for (int k = 0; k < 2; ++k) sq += (ra[k] - z[k]) * (ra[k] - z[k]);
+      sum += sq;
+      top = std::max(top, sq);
+    }
+    squared += sum;
+    largest = std::max(largest, std::sqrt(top));
+  }
+  for (int threads : {1, 2}) {
+    const NaturalMap f = natural_map_residual(2, mu, r, u, threads);
+    CHECK(f.squared_norm == squared);
+    CHECK(f.max_contact == largest);
+  }
 }
