@@ -1025,7 +1025,6 @@ struct Anderson {
   Eigen::MatrixXd gram;          // memory x memory: dF_i . dF_j, kept column by column
   Vector f_prev, g_prev, v_prev; // the last sweep's f, S(r) and v
   Vector rhs, gamma;             // memory: dF^T f and the mixing coefficients
-  std::vector<int> outside;      // nc: the contacts the mixing moved out of their cone (2D), ascending
   Eigen::LDLT<Eigen::MatrixXd> ldlt;
   int count = 0, head = 0;       // live columns (slots 0 .. count-1 once full: all); next slot
   bool has_prev = false;
@@ -1045,7 +1044,6 @@ struct Anderson {
     v_prev.setZero(ndof);
     rhs.resize(m);
     gamma.resize(m);
-    outside.resize(static_cast<std::size_t>(n / D));
   }
 
   struct Sums {
@@ -1155,53 +1153,6 @@ struct Anderson {
     }
     return total;
   }
-  // 2D, pass 2 for C live columns with pass 3's test and the next sweep's copy in the
-  // same loop (one contact per lane pair): r -= dG gamma, r_next = r, and the contacts
-  // with r_a outside K_a listed in `outside` (in_friction_cone below: the same test);
-  // returns ||r||^2 and the list's length. The same bits as mix<C> and the separate passes.
-  template <int C>
-  double mix_gather_2d(Vector& target, double* copy, const double* mu, int& n_outside) {
-    const int nc = static_cast<int>(target.size() / 2);
-    double* x = target.data();
-    const double* g[C];
-    double c[C];
-    for (int k = 0; k < C; ++k) {
-      g[k] = dG.col(k).data();
-      c[k] = gamma[k];
-    }
-    int* list = outside.data();
-    int n = 0;
-    Lanes sq = {0.0, 0.0};
-    for (int a = 0; a < nc; ++a) {
-      const Eigen::Index i = 2 * a;
-      Lanes xi = load(x + i);
-      for (int k = 0; k < C; ++k) xi -= load(g[k] + i) * c[k];
-      store(x + i, xi);
-      store(copy + i, xi);
-      sq += xi * xi;
-      const double t_sq = 0.0 + xi[1] * xi[1];
-      list[n] = a;
-      n += !(xi[0] >= 0.0) || !(t_sq <= mu[a] * mu[a] * xi[0] * xi[0]);
-    }
-    n_outside = n;
-    return sq[0] + sq[1];
-  }
-  double mix_gather_any_2d(Vector& target, double* copy, const double* mu, int& n_outside) {
-    switch (count) {
-      case 1: return mix_gather_2d<1>(target, copy, mu, n_outside);
-      case 2: return mix_gather_2d<2>(target, copy, mu, n_outside);
-      case 3: return mix_gather_2d<3>(target, copy, mu, n_outside);
-      default: {
-        const double total = mix_any(target, dG);
-        std::memcpy(copy, target.data(), sizeof(double) * static_cast<std::size_t>(target.size()));
-        n_outside = 0;
-        const int nc = static_cast<int>(target.size() / 2);
-        for (int a = 0; a < nc; ++a)
-          if (!in_friction_cone<2>(target.data() + 2 * a, mu[a])) outside[n_outside++] = a;
-        return total;
-      }
-    }
-  }
   double mix_any(Vector& target, const Eigen::MatrixXd& differences) const {
     switch (count) {
       case 1: return mix<1>(target, differences);
@@ -1214,12 +1165,11 @@ struct Anderson {
   }
 
   // r_before: the iterate the sweep started from; r: S(r_before), replaced by r_{k+1}
-  // (and op's v kept equal to G r). Returns true when it has also set r_before = r_{k+1}
-  // (2D, the mixed iterate: the copy made in pass 2's loop), false when the caller must. Pass 1 forms f, the new difference column, its dot
+  // (and op's v kept equal to G r). Pass 1 forms f, the new difference column, its dot
   // products with the live columns and dF^T f; pass 2 mixes; pass 3 projects. The
   // vectors are d*nc long and memory bound: each pass costs a fraction of a sweep.
   template <class Op>
-  bool step(Vector& r_before, Vector& r, const Vector& mu, Op& op) {
+  void step(const Vector& r_before, Vector& r, const Vector& mu, Op& op) {
     Vector* v = op.velocity();
     // The live slots besides `head` (which the new column overwrites).
     int others[16];
@@ -1263,7 +1213,7 @@ struct Anderson {
     }
     f_prev_norm = f_norm;
     has_prev = true;
-    if (!accept) return false;
+    if (!accept) return;
     gram(head, head) = new_sq;
     rhs[head] = new_f;
     for (int k = 0; k < n_others; ++k) {
@@ -1278,47 +1228,31 @@ struct Anderson {
     const double largest = normal.diagonal().maxCoeff();
     ldlt.compute(normal + Eigen::MatrixXd::Identity(count, count) * (largest > 0.0 ? 1e-12 * largest : 1e-300));
     gamma.head(count) = ldlt.solve(rhs.head(count));
-    if (!gamma.head(count).allFinite()) return false;
+    if (!gamma.head(count).allFinite()) return;
     // Pass 2: r = S(r) - dG gamma. Safeguard: the mixed iterate may not grow the
     // impulses past kMixedNormGrowth times the sweep's output. Extrapolating along the
     // null space of a hyperstatic W (self-stress) changes no velocity, but a large ||r||
     // loosens err's denominator max(||q||, ||r||, ||u||) (formulation.md §4), and a step
     // then stops with overlapping contacts.
-    int n_outside = 0;
-    double mixed_sq;
-    if constexpr (D == 2)
-      mixed_sq = mix_gather_any_2d(r, r_before.data(), mu.data(), n_outside);
-    else
-      mixed_sq = mix_any(r, dG);
+    const double mixed_sq = mix_any(r, dG);
     if (mixed_sq > kMixedNormGrowth * kMixedNormGrowth * output_sq) {
       r = g_prev;  // back to the sweep's output (same size: no allocation)
       count = head = 0;
-      return false;
+      return;
     }
     // Pass 3: v follows (dV gamma), r_a is projected on K_a where it left it, and v gets
     // G_a times what the projection moved.
     if (v != nullptr) mix_any(*v, dV);  // (its norm unused: a few flops beside the loads)
-    auto project = [&](int a) {
+    const int nc = static_cast<int>(mu.size());
+    for (int a = 0; a < nc; ++a) {
       double* ra = r.data() + a * D;
+      if (in_friction_cone<D>(ra, mu[a])) continue;
       double before[D];
       for (int i = 0; i < D; ++i) before[i] = ra[i];
       friction_cone_projection<D>(ra, mu[a]);
       double dr[D];
       for (int i = 0; i < D; ++i) dr[i] = ra[i] - before[i];
       op.impulse_changed(a, dr);
-    };
-    if constexpr (D == 2) {
-      for (int k = 0; k < n_outside; ++k) {
-        const int a = outside[k];
-        project(a);
-        for (int i = 0; i < D; ++i) r_before[a * D + i] = r[a * D + i];
-      }
-      return true;
-    } else {
-      const int nc = static_cast<int>(mu.size());
-      for (int a = 0; a < nc; ++a)
-        if (!in_friction_cone<D>(r.data() + a * D, mu[a])) project(a);
-      return false;
     }
   }
 
@@ -1430,8 +1364,7 @@ Vector solve_fixed(const LocalProblem& problem, const SolverOptions& options, co
   double scale = q_norm, kappa = 1.0, last_estimate = 0.0, evaluated_estimate = 0.0;
   int evaluated_iteration = 0;
   std::unique_ptr<Anderson<D>> anderson;
-  Vector r_before;               // the iterate a sweep starts from (Anderson's f)
-  bool r_before_current = false;  // Anderson's step has left r_before equal to r
+  Vector r_before;
   if (options.nsgs.anderson_memory > 0) {
     Vector weight(m);
     for (int a = 0; a < nc; ++a) {
@@ -1468,7 +1401,7 @@ Vector solve_fixed(const LocalProblem& problem, const SolverOptions& options, co
   int iteration = 0;
   while (!stopped && iteration < options.max_iterations) {
     work.change_sq = 0.0;
-    if (anderson && !r_before_current) r_before = r;
+    if (anderson) r_before = r;
     const bool revisit = iteration % options.nsgs.revisit_every == 0;
     const bool skipping = options.nsgs.skip_after > 0 && !revisit;
     // A sweep over `count` contacts in the order given by at(k). With skipping, the
@@ -1527,7 +1460,7 @@ Vector solve_fixed(const LocalProblem& problem, const SolverOptions& options, co
       stopped = evaluate(iteration);
     // Mixing comes after the evaluation: every evaluated (and returned) iterate is a
     // sweep's output, so each contact holds its exact local solution as of its update.
-    r_before_current = anderson && !stopped && anderson->step(r_before, r, problem.mu, op);
+    if (anderson && !stopped) anderson->step(r_before, r, problem.mu, op);
   }
   report.iterations = iteration;
   if (!stopped) monitor.hit_max_iterations();
