@@ -123,22 +123,18 @@ TEST_CASE("2D natural map in two-contact lanes gives the per-contact formula's b
       default: break;
     }
   }
-  double squared = 0.0, largest = 0.0;
-  {
-    double sum = 0.0, top = 0.0;
-    for (int a = 0; a < nc; ++a) {
-      const double* ra = r.data() + 2 * a;
-      const double* ua = u.data() + 2 * a;
-      double z[2] = {ra[0] - (ua[0] + mu[a] * std::abs(ua[1])), ra[1] - ua[1]};
-      friction_cone_projection<2>(z, mu[a]);
-      double sq = 0.0;
-      for (int k = 0; k < 2; ++k) sq += (ra[k] - z[k]) * (ra[k] - z[k]);
-      sum += sq;
-      top = std::max(top, sq);
-    }
-    squared += sum;
-    largest = std::max(largest, std::sqrt(top));
+  double squared = 0.0, largest_sq = 0.0;
+  for (int a = 0; a < nc; ++a) {
+    const double* ra = r.data() + 2 * a;
+    const double* ua = u.data() + 2 * a;
+    double z[2] = {ra[0] - (ua[0] + mu[a] * std::abs(ua[1])), ra[1] - ua[1]};
+    friction_cone_projection<2>(z, mu[a]);
+    double sq = 0.0;
+    for (int k = 0; k < 2; ++k) sq += (ra[k] - z[k]) * (ra[k] - z[k]);
+    squared += sq;
+    largest_sq = std::max(largest_sq, sq);
   }
+  const double largest = std::sqrt(largest_sq);
   for (int threads : {1, 2}) {
     const NaturalMap f = natural_map_residual(2, mu, r, u, threads);
     CHECK(f.squared_norm == squared);
