@@ -1,7 +1,8 @@
 // nscd_bench_kernel: the cost of one nsgs contact update against the memory-traffic
 // bound. Prints, for 2D problems of growing size (granular-like W built from random
-// packings of disks through the Delassus assembly: zoo::granular_lattice of the problem
-// zoo, formulation/zoo/zoo.hpp) and for the shared problem fc2d_granularflowonwall_02020_00213:
+// packings of disks through the Delassus assembly, under random loads and pressed:
+// zoo::granular_lattice and zoo::pressed_lattice of the problem zoo,
+// formulation/zoo/zoo.hpp) and for the shared problem fc2d_granularflowonwall_02020_00213:
 //   ns per contact update, bytes of W streamed per sweep, achieved bandwidth, and the
 //   ratio to the machine's streaming bandwidth measured in the same run (STREAM triad
 //   a = b + s c on arrays far larger than the caches);
@@ -88,8 +89,11 @@ KernelResult time_sweeps(const LocalProblem& p, int sweeps, NsgsStepRule rule = 
   KernelResult k;
   k.ns_per_update = sweep_seconds / p.contacts() * 1e9;
   // Per sweep: every block of W, its column index, the row starts, plus q, mu and r
-  // read once and r written once.
-  k.bytes_per_sweep = static_cast<double>(B.bytes()) + 8.0 * (p.size() * 3 + p.contacts());
+  // read once and r written once, each contact's skip counter read and written (4 + 4
+  // bytes), and in 2D with the exact update its precomputed local-solve factors
+  // (LocalSolve2dFactors: 6 doubles).
+  const double per_contact = 8.0 + (p.dimension == 2 && rule == NsgsStepRule::exact ? 48.0 : 0.0);
+  k.bytes_per_sweep = static_cast<double>(B.bytes()) + 8.0 * (p.size() * 3 + p.contacts()) + per_contact * p.contacts();
   k.gbytes_per_second = k.bytes_per_sweep / sweep_seconds / 1e9;
   return k;
 }
@@ -133,10 +137,14 @@ int main(int argc, char** argv) {
     std::printf("%-34s %8d %9d %12.3f %10.1f %9.2f %12.2f\n", name.c_str(), p.contacts(), B.blocks(),
                 k.bytes_per_sweep / 1e6, k.ns_per_update, k.gbytes_per_second, k.ns_per_update / bound_ns);
   };
-  for (int n : {500, 2000, 8000, 32000, 128000}) {
-    const LocalProblem p = zoo::granular_lattice(n, 42);
-    row("granular lattice, " + std::to_string(n) + " disks", p);
-  }
+  // Two loads of the same lattices: random body forces (contacts open and close at random,
+  // so the local solve's branch changes from one contact to the next) and pressed (every
+  // contact loaded, states kept from sweep to sweep, as in a confined packing).
+  for (const bool pressed : {false, true})
+    for (int n : {500, 2000, 8000, 32000, 128000}) {
+      const LocalProblem p = pressed ? zoo::pressed_lattice(n, 42) : zoo::granular_lattice(n, 42);
+      row(std::string(pressed ? "pressed" : "granular") + " lattice, " + std::to_string(n) + " disks", p);
+    }
   try {
     const FclibFile f = read_fclib(problems + "/fc2d_granularflowonwall_02020_00213.hdf5");
     row("fc2d_granularflowonwall_02020", f.local);
@@ -147,9 +155,10 @@ int main(int argc, char** argv) {
   // (nsgs.cpp: Packed; with M diagonal, H and 1/M only).
   std::printf("\nnsgs layouts, ns per contact update (exact 2D local solve, plain sweeps):\n");
   std::printf("%-34s %10s %12s %14s\n", "problem", "W rows", "CSC factors", "packed factors");
+  for (const bool pressed : {false, true})
   for (int n : {500, 2000, 8000, 32000, 128000}) {
-    const LocalProblem p = zoo::granular_lattice(n, 42);
-    std::printf("%-34s", ("granular lattice, " + std::to_string(n) + " disks").c_str());
+    const LocalProblem p = pressed ? zoo::pressed_lattice(n, 42) : zoo::granular_lattice(n, 42);
+    std::printf("%-34s", (std::string(pressed ? "pressed" : "granular") + " lattice, " + std::to_string(n) + " disks").c_str());
     for (Layout layout : {Layout::rows, Layout::csc_factors, Layout::packed_factors})
       std::printf(" %*.1f", layout == Layout::rows ? 10 : layout == Layout::csc_factors ? 12 : 14,
                   time_sweeps(p, sweeps, NsgsStepRule::exact, layout).ns_per_update);

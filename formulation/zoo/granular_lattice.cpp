@@ -9,7 +9,11 @@
 
 namespace nscd::zoo {
 
-LocalProblem granular_lattice(int bodies, std::uint64_t seed) {
+namespace {
+
+// The lattice of granular_lattice with body forces force_scale U(-1, 1) per DOF and
+// w_N = -closing_speed at every contact.
+LocalProblem lattice(int bodies, std::uint64_t seed, double force_scale, double closing_speed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> jitter(-0.02, 0.02), U(-1.0, 1.0);
   const int nx = std::max(2, static_cast<int>(std::sqrt(bodies)));
@@ -58,10 +62,18 @@ LocalProblem granular_lattice(int bodies, std::uint64_t seed) {
   p.dimension = 2;
   p.mu = Vector::Constant(nc, 0.5);
   Vector f(3 * bodies), w = Vector::Zero(2 * nc);
-  for (int k = 0; k < 3 * bodies; ++k) f[k] = U(rng);
+  for (int k = 0; k < 3 * bodies; ++k) f[k] = force_scale * U(rng);
+  if (closing_speed != 0.0)
+    for (int a = 0; a < nc; ++a) w[2 * a] = -closing_speed;
   if (!assembler.factorize(M) || !assembler.assemble(H, f, w, p.W, p.q) || !assembler.factor(H, p.factors))
     throw std::runtime_error("assembly failed: " + assembler.message());
   return p;
 }
+
+}  // namespace
+
+LocalProblem granular_lattice(int bodies, std::uint64_t seed) { return lattice(bodies, seed, 1.0, 0.0); }
+
+LocalProblem pressed_lattice(int bodies, std::uint64_t seed) { return lattice(bodies, seed, 0.1, 1.0); }
 
 }  // namespace nscd::zoo

@@ -24,6 +24,12 @@ namespace nscd::zoo {
 // Throws std::runtime_error if the assembly fails (it does not for bodies >= 1).
 LocalProblem granular_lattice(int bodies, std::uint64_t seed);
 
+// The same lattice pressed: every contact approaching at unit normal speed (w_N = -1, as
+// under an isotropic compaction) and body forces a tenth of granular_lattice's, so that
+// nearly every contact is loaded and keeps its state from one sweep to the next, as in
+// a confined packing (granular_lattice's random loads open and close contacts at random).
+LocalProblem pressed_lattice(int bodies, std::uint64_t seed);
+
 // ---- small random problems (the solver tests) ---------------------------------------
 
 // A random dense 2D problem: W = B B^T / m + I (SPD) plus `skew` times a random

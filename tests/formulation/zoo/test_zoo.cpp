@@ -57,6 +57,26 @@ TEST_CASE("zoo: the granular lattice of the kernel benchmark", "[zoo]") {
   CHECK((zoo::granular_lattice(500, 42).q - p.q).norm() == 0.0);
 }
 
+TEST_CASE("zoo: the pressed lattice is the same lattice with every contact closing", "[zoo]") {
+  const LocalProblem random = zoo::granular_lattice(500, 42);
+  const LocalProblem pressed = zoo::pressed_lattice(500, 42);
+  REQUIRE(pressed.contacts() == random.contacts());
+  CHECK((Eigen::MatrixXd(pressed.W) - Eigen::MatrixXd(random.W)).norm() == 0.0);
+  // q = H^T M^-1 f + w: a tenth of the random lattice's body forces, and w_N = -1.
+  Vector expected = 0.1 * random.q;
+  for (int a = 0; a < random.contacts(); ++a) expected[2 * a] -= 1.0;
+  CHECK((pressed.q - expected).norm() <= 1e-12 * expected.norm());
+  // Every contact approaching in the pressed one; about half in the random one.
+  int closing_pressed = 0, closing_random = 0;
+  for (int a = 0; a < random.contacts(); ++a) {
+    closing_pressed += pressed.q[2 * a] < 0.0;
+    closing_random += random.q[2 * a] < 0.0;
+  }
+  CHECK(closing_pressed == pressed.contacts());
+  CHECK(closing_random < 0.75 * random.contacts());
+  CHECK(closing_random > 0.25 * random.contacts());
+}
+
 TEST_CASE("zoo: random dense and overflowing problems", "[zoo]") {
   std::mt19937 rng(3);
   const LocalProblem p = zoo::random_dense(10, 0.5, 0.0, rng);
