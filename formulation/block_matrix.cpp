@@ -73,9 +73,10 @@ BlockSparseMatrix BlockSparseMatrix::from_sparse(const SparseMatrix& W, int d) {
 
 namespace {
 
-// Row a of y = W x for a block size D known at compile time. Each entry of the row is one
-// sum over the blocks in order, acc_i += W_ij x_j for j = 0 .. D-1 within a block: the
-// same operations in the same order as the generic loop below, so the same bits.
+// y = W x for a block size D known at compile time. Each entry of y is one sum over its
+// row's blocks in order, acc_i += W_ij x_j for j = 0 .. D-1 within a block, in 2D as in
+// 1D and 3D: the bits do not depend on D's code path or the thread count (the test
+// "block matrix product gives the block-by-block sum's bits").
 template <int D>
 void multiply_rows(const BlockSparseMatrix& W, const double* x, double* y, int threads) {
   const double* values = W.values.data();
@@ -86,9 +87,10 @@ void multiply_rows(const BlockSparseMatrix& W, const double* x, double* y, int t
   for (int a = 0; a < n; ++a) {
     if constexpr (D == 2) {
       // The two rows in two lanes (SSE2, GCC vector types): the block's columns as
-      // (W_00, W_10) and (W_01, W_11), each lane's sum the scalar one. Unrolled and
-      // without the runtime d loops, consecutive rows overlap in the core; the generic
-      // loop ran at 31-36 ns per block row on 11-block rows, this at 12-18.
+      // (W_00, W_10) and (W_01, W_11), each lane's sum the scalar one. With no runtime
+      // d loop, consecutive rows overlap in the core: 2-2.7 times faster per block row
+      // than a loop over a runtime d (docs/results/engine.md, "W's product with the
+      // block size known").
       using Lanes = double __attribute__((vector_size(16)));
       using Index = long long __attribute__((vector_size(16)));
       Lanes acc = {0.0, 0.0};

@@ -137,9 +137,9 @@ int main(int argc, char** argv) {
     std::printf("%-34s %8d %9d %12.3f %10.1f %9.2f %12.2f\n", name.c_str(), p.contacts(), B.blocks(),
                 k.bytes_per_sweep / 1e6, k.ns_per_update, k.gbytes_per_second, k.ns_per_update / bound_ns);
   };
-  // Two loads of the same lattices: random body forces (contacts open and close at random,
-  // so the local solve's branch changes from one contact to the next) and pressed (every
-  // contact loaded, states kept from sweep to sweep, as in a confined packing).
+  // Two loads of the same lattices: random body forces (open, sticking and sliding
+  // contacts mixed at random, so the local solve's branch changes from one contact to the
+  // next) and pressed (nearly every contact sticking, as in a confined packing).
   for (const bool pressed : {false, true})
     for (int n : {500, 2000, 8000, 32000, 128000}) {
       const LocalProblem p = pressed ? zoo::pressed_lattice(n, 42) : zoo::granular_lattice(n, 42);
@@ -155,14 +155,15 @@ int main(int argc, char** argv) {
   // (nsgs.cpp: Packed; with M diagonal, H and 1/M only).
   std::printf("\nnsgs layouts, ns per contact update (exact 2D local solve, plain sweeps):\n");
   std::printf("%-34s %10s %12s %14s\n", "problem", "W rows", "CSC factors", "packed factors");
-  for (const bool pressed : {false, true})
-  for (int n : {500, 2000, 8000, 32000, 128000}) {
-    const LocalProblem p = pressed ? zoo::pressed_lattice(n, 42) : zoo::granular_lattice(n, 42);
-    std::printf("%-34s", (std::string(pressed ? "pressed" : "granular") + " lattice, " + std::to_string(n) + " disks").c_str());
-    for (Layout layout : {Layout::rows, Layout::csc_factors, Layout::packed_factors})
-      std::printf(" %*.1f", layout == Layout::rows ? 10 : layout == Layout::csc_factors ? 12 : 14,
-                  time_sweeps(p, sweeps, NsgsStepRule::exact, layout).ns_per_update);
-    std::printf("\n");
+  for (const bool pressed : {false, true}) {
+    for (int n : {500, 2000, 8000, 32000, 128000}) {
+      const LocalProblem p = pressed ? zoo::pressed_lattice(n, 42) : zoo::granular_lattice(n, 42);
+      std::printf("%-34s", (std::string(pressed ? "pressed" : "granular") + " lattice, " + std::to_string(n) + " disks").c_str());
+      for (Layout layout : {Layout::rows, Layout::csc_factors, Layout::packed_factors})
+        std::printf(" %*.1f", layout == Layout::rows ? 10 : layout == Layout::csc_factors ? 12 : 14,
+                    time_sweeps(p, sweeps, NsgsStepRule::exact, layout).ns_per_update);
+      std::printf("\n");
+    }
   }
   // The per-contact update rules (SolverOptions::Nsgs::step_rule): the cost of one update.
   std::printf("\nnsgs per-contact update rules, ns per contact update (1 projected step for the step rules):\n");

@@ -26,8 +26,9 @@ LocalProblem granular_lattice(int bodies, std::uint64_t seed);
 
 // The same lattice pressed: every contact approaching at unit normal speed (w_N = -1, as
 // under an isotropic compaction) and body forces a tenth of granular_lattice's, so that
-// nearly every contact is loaded and keeps its state from one sweep to the next, as in
-// a confined packing (granular_lattice's random loads open and close contacts at random).
+// nearly every contact sticks (granular_lattice's random loads leave open, sticking and
+// sliding contacts mixed at random, so that neighbouring contacts take different cases
+// of the local solve).
 LocalProblem pressed_lattice(int bodies, std::uint64_t seed);
 
 // ---- small random problems (the solver tests) ---------------------------------------
