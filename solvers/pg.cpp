@@ -259,6 +259,9 @@ Vector solve_fixed(const LocalProblem& problem, const SolverOptions& options, co
 
   double theta = 1.0, beta = 0.0;
   int iteration = 0;
+  // x . W' x at the current x, carried from one iteration's x_new to the next's x (the
+  // same dot product of the same vectors, so the same bits as computing it again).
+  double x_energy = (pg.accelerate && pg.restart) ? x.dot(Wx) : 0.0;
   while (!stopped && iteration < options.max_iterations) {
     y = x + beta * (x - x_prev);
     Wy = Wx + beta * (Wx - Wx_prev);
@@ -281,7 +284,9 @@ Vector solve_fixed(const LocalProblem& problem, const SolverOptions& options, co
     // Momentum for the next step, or an adaptive restart.
     bool restart = !pg.accelerate;
     if (pg.accelerate && pg.restart) {
-      double objective_change = 0.5 * (x_new.dot(Wx_new) - x.dot(Wx)) + q_scaled.dot(x_new - x);
+      const double x_new_energy = x_new.dot(Wx_new);
+      double objective_change = 0.5 * (x_new_energy - x_energy) + q_scaled.dot(x_new - x);
+      x_energy = x_new_energy;
       for (int a = 0; a < nc; ++a) objective_change += correction[a] * (x_new[a * D] - x[a * D]);
       restart = gradient.dot(x_new - x) > 0.0 || objective_change > 0.0;
     }
