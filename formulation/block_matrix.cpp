@@ -1,9 +1,9 @@
 #include "formulation/block_matrix.hpp"
 
+#include "formulation/lanes.hpp"
 #include "formulation/parallel.hpp"
 
 #include <algorithm>
-#include <cstring>
 #include <stdexcept>
 
 namespace nscd {
@@ -91,19 +91,15 @@ void multiply_rows(const BlockSparseMatrix& W, const double* x, double* y, int t
       // d loop, consecutive rows overlap in the core: 2-2.7 times faster per block row
       // than a loop over a runtime d (docs/results/engine.md, "W's product with the
       // block size known").
-      using Lanes = double __attribute__((vector_size(16)));
-      using Index = long long __attribute__((vector_size(16)));
       Lanes acc = {0.0, 0.0};
       for (int k = row_start[a]; k < row_start[a + 1]; ++k) {
         const double* blk = values + static_cast<std::size_t>(k) * 4;
-        Lanes top, bottom;
-        std::memcpy(&top, blk, sizeof top);
-        std::memcpy(&bottom, blk + 2, sizeof bottom);
+        const Lanes top = load_lanes(blk), bottom = load_lanes(blk + 2);
         const double* xb = x + 2 * column[k];
-        acc += __builtin_shuffle(top, bottom, Index{0, 2}) * xb[0];
-        acc += __builtin_shuffle(top, bottom, Index{1, 3}) * xb[1];
+        acc += __builtin_shuffle(top, bottom, LaneMask{0, 2}) * xb[0];
+        acc += __builtin_shuffle(top, bottom, LaneMask{1, 3}) * xb[1];
       }
-      std::memcpy(y + 2 * a, &acc, sizeof acc);
+      store_lanes(y + 2 * a, acc);
     } else {
       double acc[D] = {};
       for (int k = row_start[a]; k < row_start[a + 1]; ++k) {

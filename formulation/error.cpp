@@ -1,6 +1,7 @@
 #include "formulation/error.hpp"
 
 #include "formulation/cone.hpp"
+#include "formulation/lanes.hpp"
 #include "formulation/parallel.hpp"
 
 #include <algorithm>
@@ -36,43 +37,35 @@ double natural_map_contact(const double* ra, const double* ua, double mu) {
 // one selected, so that a contact costs no mispredicted branch (open, sticking and
 // sliding contacts alternate at random in a packing). The same operations as
 // natural_map_contact<2> and friction_cone_projection<2> in every lane: the same bits.
-using Pair = double __attribute__((vector_size(16)));
-using PairMask = long long __attribute__((vector_size(16)));  // a comparison's lanes: all ones or 0
-
-inline Pair load_pair(const double* p) {
-  Pair x;
-  std::memcpy(&x, p, sizeof x);
-  return x;
-}
-inline Pair abs_pair(Pair x) {  // clears the sign bit, as std::abs
-  PairMask bits;
+inline Lanes abs_lanes(Lanes x) {  // clears the sign bit, as std::abs
+  LaneMask bits;
   std::memcpy(&bits, &x, sizeof x);
-  bits &= PairMask{0x7fffffffffffffffLL, 0x7fffffffffffffffLL};
+  bits &= LaneMask{0x7fffffffffffffffLL, 0x7fffffffffffffffLL};
   std::memcpy(&x, &bits, sizeof x);
   return x;
 }
 
 // ||F_a||^2 of contacts a and a + 1 (formulation.md §4), lane by lane.
-inline Pair natural_map_pair_2d(const double* r, const double* u, const double* mu) {
-  const PairMask even = {0, 2}, odd = {1, 3};
-  const Pair r0 = load_pair(r), r1 = load_pair(r + 2), u0 = load_pair(u), u1 = load_pair(u + 2);
-  const Pair rn = __builtin_shuffle(r0, r1, even), rt = __builtin_shuffle(r0, r1, odd);
-  const Pair un = __builtin_shuffle(u0, u1, even), ut = __builtin_shuffle(u0, u1, odd);
-  const Pair m = load_pair(mu);
+inline Lanes natural_map_pair_2d(const double* r, const double* u, const double* mu) {
+  const LaneMask even = {0, 2}, odd = {1, 3};
+  const Lanes r0 = load_lanes(r), r1 = load_lanes(r + 2), u0 = load_lanes(u), u1 = load_lanes(u + 2);
+  const Lanes rn = __builtin_shuffle(r0, r1, even), rt = __builtin_shuffle(r0, r1, odd);
+  const Lanes un = __builtin_shuffle(u0, u1, even), ut = __builtin_shuffle(u0, u1, odd);
+  const Lanes m = load_lanes(mu);
   // z = r - (u + s), s = (mu |u_T|, 0)
-  const Pair zn = rn - (un + m * abs_pair(ut));
-  const Pair zt = rt - ut;
+  const Lanes zn = rn - (un + m * abs_lanes(ut));
+  const Lanes zt = rt - ut;
   // Its projection on K (cone.hpp): 0 where mu t <= -z_N, z where t <= mu z_N, else
   // (a, z_T mu a / t), a = (z_N + mu t) / (1 + mu^2).
-  const Pair t = abs_pair(zt);
-  const PairMask to_zero = m * t <= -zn;
-  const PairMask inside = t <= m * zn;
-  const Pair a = (zn + m * t) / (1.0 + m * m);
-  const Pair scale = m * a / t;  // inf or NaN where t = 0: not selected (t = 0 is a case above)
-  const Pair zero = {0.0, 0.0};
-  const Pair pn = to_zero ? zero : inside ? zn : a;
-  const Pair pt = to_zero ? zero : inside ? zt : zt * scale;
-  const Pair fn = rn - pn, ft = rt - pt;
+  const Lanes t = abs_lanes(zt);
+  const LaneMask to_zero = m * t <= -zn;
+  const LaneMask inside = t <= m * zn;
+  const Lanes a = (zn + m * t) / (1.0 + m * m);
+  const Lanes scale = m * a / t;  // inf or NaN where t = 0: not selected (t = 0 is a case above)
+  const Lanes zero = {0.0, 0.0};
+  const Lanes pn = to_zero ? zero : inside ? zn : a;
+  const Lanes pt = to_zero ? zero : inside ? zt : zt * scale;
+  const Lanes fn = rn - pn, ft = rt - pt;
   return fn * fn + ft * ft;
 }
 
@@ -101,9 +94,9 @@ NaturalMap natural_map_fixed(const Vector& mu, const Vector& r, const Vector& u,
     const int end = std::min(nc, (b + 1) * kSumBlock);
     int a = b * kSumBlock;
     if constexpr (D == 2) {
-      Pair largest = {0.0, 0.0};
+      Lanes largest = {0.0, 0.0};
       for (; a + 2 <= end; a += 2) {
-        const Pair sq = natural_map_pair_2d(rp + 2 * a, up + 2 * a, mp + a);
+        const Lanes sq = natural_map_pair_2d(rp + 2 * a, up + 2 * a, mp + a);
         p.squared_norm += sq[0];  // in contact order, as below
         p.squared_norm += sq[1];
         largest = largest < sq ? sq : largest;  // std::max per lane (a NaN is skipped, as there)

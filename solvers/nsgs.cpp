@@ -32,6 +32,7 @@
 
 #include "formulation/block_matrix.hpp"
 #include "formulation/error.hpp"
+#include "formulation/lanes.hpp"
 #include "formulation/parallel.hpp"
 #include "solvers/contact_local_solve.hpp"
 #include "solvers/monitor.hpp"
@@ -58,16 +59,6 @@ class NsgsSolver final : public Solver {
   Vector iterate(const LocalProblem& problem, const SolverOptions& options, const Vector& warm_start,
                  SolveMonitor& monitor, SolverReport& report) override;
 };
-
-// Two lanes of doubles (SSE2, the x86-64 baseline; GCC vector types), loaded and stored by
-// memcpy (no alignment assumed).
-using Lanes = double __attribute__((vector_size(16)));
-inline Lanes load(const double* p) {
-  Lanes x;
-  std::memcpy(&x, p, sizeof x);
-  return x;
-}
-inline void store(double* p, Lanes x) { std::memcpy(p, &x, sizeof x); }
 
 // W as block rows (formulation/block_matrix.hpp): the update of contact a reads row a.
 template <int D>
@@ -117,17 +108,17 @@ struct BlockRows {
       int k = begin;
       for (; k + 1 < end; k += 2) {
         const double* e = values + static_cast<std::size_t>(k) * 4;
-        const Lanes re = load(r + 2 * column[k]), ro = load(r + 2 * column[k + 1]);
-        even0 += load(e) * re;
-        even1 += load(e + 2) * re;
-        odd0 += load(e + 4) * ro;
-        odd1 += load(e + 6) * ro;
+        const Lanes re = load_lanes(r + 2 * column[k]), ro = load_lanes(r + 2 * column[k + 1]);
+        even0 += load_lanes(e) * re;
+        even1 += load_lanes(e + 2) * re;
+        odd0 += load_lanes(e + 4) * ro;
+        odd1 += load_lanes(e + 6) * ro;
       }
       if (k < end) {
         const double* e = values + static_cast<std::size_t>(k) * 4;
-        const Lanes re = load(r + 2 * column[k]);
-        even0 += load(e) * re;
-        even1 += load(e + 2) * re;
+        const Lanes re = load_lanes(r + 2 * column[k]);
+        even0 += load_lanes(e) * re;
+        even1 += load_lanes(e + 2) * re;
       }
     };
     const int diag = W.diagonal[a], start = W.row_start[a], end = W.row_start[a + 1];
@@ -1077,22 +1068,22 @@ struct Anderson {
     Lanes fs = zero, os = zero, ns = zero, nf = zero;
     Eigen::Index i = 0;
     for (; i + 2 <= n; i += 2) {
-      const Lanes xi = load(x + i);
-      const Lanes fi = load(w + i) * (xi - load(rb + i));
-      const Lanes dfi = fi - load(fp + i);
+      const Lanes xi = load_lanes(x + i);
+      const Lanes fi = load_lanes(w + i) * (xi - load_lanes(rb + i));
+      const Lanes dfi = fi - load_lanes(fp + i);
       fs += fi * fi;
       os += xi * xi;
       ns += dfi * dfi;
       nf += dfi * fi;
       for (int k = 0; k < O; ++k) {
-        const Lanes ok = load(old[k] + i);
+        const Lanes ok = load_lanes(old[k] + i);
         dn[k] += dfi * ok;
         ro[k] += ok * fi;
       }
-      store(df + i, dfi);
-      store(dg + i, xi - load(gp + i));
-      store(fp + i, fi);
-      store(gp + i, xi);
+      store_lanes(df + i, dfi);
+      store_lanes(dg + i, xi - load_lanes(gp + i));
+      store_lanes(fp + i, fi);
+      store_lanes(gp + i, xi);
     }
     double fs1 = fs[0] + fs[1], os1 = os[0] + os[1], ns1 = ns[0] + ns[1], nf1 = nf[0] + nf[1];
     double dn1[O > 0 ? O : 1], ro1[O > 0 ? O : 1];
@@ -1141,9 +1132,9 @@ struct Anderson {
     Lanes sq = {0.0, 0.0};
     Eigen::Index i = 0;
     for (; i + 2 <= n; i += 2) {
-      Lanes xi = load(x + i);
-      for (int k = 0; k < C; ++k) xi -= load(g[k] + i) * c[k];
-      store(x + i, xi);
+      Lanes xi = load_lanes(x + i);
+      for (int k = 0; k < C; ++k) xi -= load_lanes(g[k] + i) * c[k];
+      store_lanes(x + i, xi);
       sq += xi * xi;
     }
     double total = sq[0] + sq[1];
