@@ -40,6 +40,7 @@ int push_body(Bodies& b, ShapeKind shape, double x, double y, double theta, doub
   b.material.push_back(material);
   b.control.push_back({DofControl::free, DofControl::free, DofControl::free});
   b.dof_value.push_back({0.0, 0.0, 0.0});
+  b.damping.push_back({0.0, 0.0, 0.0});
   return b.size() - 1;
 }
 

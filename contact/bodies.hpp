@@ -41,6 +41,10 @@ struct Bodies {
   std::vector<int> material;        // material group, indexes the friction table
   std::vector<std::array<DofControl, 3>> control;  // per DOF (x, y, theta)
   std::vector<std::array<double, 3>> dof_value;    // imposed velocity, or external force on a free DOF
+  // Viscous damping c >= 0 of a free DOF (N s/m, or N m s for theta; 0: none): the force
+  // -c v joins dof_value, implicit in the step (formulation.md §1, "a damped DOF"). A
+  // dashpot towards a velocity v_ref is c with dof_value += c v_ref.
+  std::vector<std::array<double, 3>> damping;
 
   int size() const { return static_cast<int>(x.size()); }
 

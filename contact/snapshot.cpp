@@ -178,6 +178,8 @@ void write_contents(const Writer& out, const Simulation& simulation, const Metad
               {nb, 3});
   out.numbers("/bodies/dof_value", gather<double>(3 * nb, [&](std::size_t k) { return b.dof_value[k / 3][k % 3]; }).data(),
               {nb, 3});
+  out.numbers("/bodies/damping", gather<double>(3 * nb, [&](std::size_t k) { return b.damping[k / 3][k % 3]; }).data(),
+              {nb, 3});
 
   const std::size_t nc = static_cast<std::size_t>(c.size());
   out.group("/contacts");
@@ -406,10 +408,15 @@ Bodies read_bodies(const Reader& in) {
   const std::vector<double> value = in.numbers<double>("/bodies/dof_value", {nb, 3});
   b.control.resize(nb);
   b.dof_value.resize(nb);
+  // Snapshots written before damping existed have none.
+  const std::vector<double> damping =
+      in.exists("/bodies/damping") ? in.numbers<double>("/bodies/damping", {nb, 3}) : std::vector<double>(3 * nb, 0.0);
+  b.damping.resize(nb);
   for (std::size_t k = 0; k < nb; ++k)
     for (int d = 0; d < 3; ++d) {
       b.control[k][d] = static_cast<DofControl>(control[3 * k + d]);
       b.dof_value[k][d] = value[3 * k + d];
+      b.damping[k][d] = damping[3 * k + d];
     }
   return b;
 }

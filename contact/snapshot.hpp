@@ -7,7 +7,8 @@
 //   /bodies/               x, y, theta, vx, vy, omega, radius, half_length, mass, inertia
 //                          (float64[nb]); shape (int32[nb]: 0 disk, 1 rcr, 2 wall);
 //                          material (int32[nb]); control (int32[nb, 3]: 0 free,
-//                          1 velocity); dof_value (float64[nb, 3])
+//                          1 velocity); dof_value, damping (float64[nb, 3]; damping is
+//                          optional on reading: 0 where absent)
 //   /contacts/             body_i, body_j, type (0 cc, 1 cs, 2 ss), group (int32[nc]);
 //                          px, py, nx, ny, gap, rn, rt (float64[nc]); key (uint64[nc])
 //   /options/              time_step, theta, alert_distance, parallel_tolerance,

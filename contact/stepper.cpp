@@ -26,6 +26,11 @@ bool finite_all(const std::vector<double>& values) {
 
 // Mass of DOF k (0, 1: translation, 2: rotation) of body b.
 double dof_mass(const Bodies& bodies, int b, int k) { return k < 2 ? bodies.mass[b] : bodies.inertia[b]; }
+// The mass a free DOF has in the step: m + h theta c with its damping c (formulation.md §1,
+// "a damped DOF"; m itself without damping).
+double step_mass(const Bodies& bodies, int b, int k, double h, double theta) {
+  return dof_mass(bodies, b, k) + h * theta * bodies.damping[b][k];
+}
 
 // Velocity of DOF k of body b.
 double& dof_velocity(Bodies& bodies, int b, int k) {
@@ -163,7 +168,8 @@ std::string check_scene(const Bodies& b, const StepOptions& options) {
   const std::size_t n = b.x.size();
   if (b.y.size() != n || b.theta.size() != n || b.vx.size() != n || b.vy.size() != n || b.omega.size() != n ||
       b.shape.size() != n || b.radius.size() != n || b.half_length.size() != n || b.mass.size() != n ||
-      b.inertia.size() != n || b.material.size() != n || b.control.size() != n || b.dof_value.size() != n)
+      b.inertia.size() != n || b.material.size() != n || b.control.size() != n || b.dof_value.size() != n ||
+      b.damping.size() != n)
     return "body arrays have different lengths";
   if (!finite_all(b.x) || !finite_all(b.y) || !finite_all(b.theta) || !finite_all(b.vx) || !finite_all(b.vy) ||
       !finite_all(b.omega) || !finite_all(b.radius) || !finite_all(b.half_length) || !finite_all(b.mass) ||
@@ -177,6 +183,8 @@ std::string check_scene(const Bodies& b, const StepOptions& options) {
     if (!(b.half_length[k] >= 0.0)) return name + "half_length must be >= 0";
     for (int d = 0; d < 3; ++d) {
       if (!std::isfinite(b.dof_value[k][d])) return name + "non-finite DOF value";
+      if (!(b.damping[k][d] >= 0.0) || !std::isfinite(b.damping[k][d]))
+        return name + "damping must be finite and >= 0";
       if (b.control[k][d] == DofControl::free && !(dof_mass(b, static_cast<int>(k), d) > 0.0))
         return name + (d < 2 ? "mass" : "inertia") + " must be > 0 for a free DOF";
     }
@@ -454,7 +462,8 @@ void Simulation::select_unknowns(bool drop_rotations) {
   unknowns_ = n;
 }
 
-// M = diag(m, m, I) over the unknowns (§1); factorised again only when it changed.
+// M = diag(m, m, I) over the unknowns (§1), each plus h theta c where the DOF is damped;
+// factorised again only when it changed.
 void Simulation::build_mass_matrix() {
   const int n = unknowns_;
   bool same = mass_current_ && M_.rows() == n;
@@ -474,7 +483,7 @@ void Simulation::build_mass_matrix() {
     for (int k = 0; k < 3; ++k) {
       const int i = unknown_of_[3 * b + k];
       if (i < 0) continue;
-      const double m = dof_mass(bodies_, b, k);
+      const double m = step_mass(bodies_, b, k, options_.time_step, options_.theta);
       if (mass[i] != m) {
         mass[i] = m;
         same = false;
@@ -485,7 +494,8 @@ void Simulation::build_mass_matrix() {
 }
 
 // v_free = v- + h M^-1 F with F = m g + the external force on the DOF (§1); a DOF with
-// an imposed velocity has it over the whole step (v- = v+ = the imposed value).
+// an imposed velocity has it over the whole step (v- = v+ = the imposed value). A damped
+// DOF (damping c): v_free = v- + h (F - c v-) / (m + h theta c) (§1, "a damped DOF").
 void Simulation::compute_free_velocity() {
   const int nb = bodies_.size();
   const double h = options_.time_step;
@@ -499,8 +509,17 @@ void Simulation::compute_free_velocity() {
         v = value;
         v_free_[3 * b + k] = value;
       } else {
-        double acceleration = value / dof_mass(bodies_, b, k);
-        if (options_.gravity_on && k < 2) acceleration += options_.gravity[k];
+        const double c = bodies_.damping[b][k];
+        double acceleration;
+        if (c == 0.0) {
+          acceleration = value / dof_mass(bodies_, b, k);
+          if (options_.gravity_on && k < 2) acceleration += options_.gravity[k];
+        } else {
+          const double m = dof_mass(bodies_, b, k);
+          double force = value - c * v;
+          if (options_.gravity_on && k < 2) force += m * options_.gravity[k];
+          acceleration = force / step_mass(bodies_, b, k, h, options_.theta);
+        }
         v_free_[3 * b + k] = v + h * acceleration;
       }
       v_start_[3 * b + k] = v;
@@ -568,7 +587,7 @@ void Simulation::build_contact_operator(int d) {
   const int nb = bodies_.size();
   for (int b = 0; b < nb; ++b)
     for (int k = 0; k < 3; ++k)
-      if (const int row = unknown_of_[3 * b + k]; row >= 0) f_[row] = dof_mass(bodies_, b, k) * v_free_[3 * b + k];
+      if (const int row = unknown_of_[3 * b + k]; row >= 0) f_[row] = step_mass(bodies_, b, k, options_.time_step, options_.theta) * v_free_[3 * b + k];
 }
 
 // v+ = v_free + M^-1 H r on the unknowns, v_free elsewhere; x+ = x- + h ((1 - theta) v- + theta v+) (§1).

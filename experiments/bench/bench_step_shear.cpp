@@ -117,6 +117,7 @@ Totals time_shear(ShearStart& start, const Settings& s, const std::string& run, 
   for (int k = 0; k < s.steps; ++k) {
     drive_shear_walls(start.parameters, start.drive, sim);
     const StepReport report = sim.step();
+    advance_shear_drive(start.parameters, start.drive, sim);
     t.add(report);
     if (!record) continue;
     if (per_step)

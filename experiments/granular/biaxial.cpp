@@ -152,6 +152,8 @@ BiaxialParameters BiaxialParameters::from_config(Config& c) {
   p.overlap_correction = c.real("overlap_correction", p.overlap_correction);
   p.overlap_removal = c.text("overlap_removal", p.overlap_removal);
   p.wall_mass_ratio = c.real("wall_mass_ratio", p.wall_mass_ratio);
+  p.wall_damping_steps = c.real("wall_damping_steps", p.wall_damping_steps);
+  p.wall_damping_reference_steps = c.real("wall_damping_reference_steps", p.wall_damping_reference_steps);
   p.compaction_inertia_number = c.real("compaction_inertia_number", p.compaction_inertia_number);
   p.compaction_kinetic_ratio = c.real("compaction_kinetic_ratio", p.compaction_kinetic_ratio);
   p.compaction_fraction_change = c.real("compaction_fraction_change", p.compaction_fraction_change);
@@ -186,6 +188,10 @@ std::string BiaxialParameters::validate() const {
   if (m.tellp() == 0 && !(verlet_skin_fraction >= 0.0 && std::isfinite(verlet_skin_fraction)))
     m << "verlet_skin_fraction must be a finite number >= 0 (got " << verlet_skin_fraction << ")";
   positive("wall_mass_ratio", wall_mass_ratio);
+  if (m.tellp() == 0 && !(wall_damping_steps >= 0.0 && std::isfinite(wall_damping_steps)))
+    m << "wall_damping_steps must be a finite number >= 0 (0: no dashpot; got " << wall_damping_steps << ")";
+  if (m.tellp() == 0 && !(wall_damping_reference_steps >= 1.0 && std::isfinite(wall_damping_reference_steps)))
+    m << "wall_damping_reference_steps must be a finite number >= 1 (got " << wall_damping_reference_steps << ")";
   positive("compaction_inertia_number", compaction_inertia_number);
   positive("compaction_kinetic_ratio", compaction_kinetic_ratio);
   positive("compaction_fraction_change", compaction_fraction_change);
@@ -255,15 +261,17 @@ double particle_area(const Bodies& b) {
   return a;
 }
 
-double mean_particle_mass(const Bodies& b) {
+double particle_mass(const Bodies& b) {
   double m = 0.0;
-  int n = 0;
   for (int k = 0; k < b.size(); ++k)
-    if (b.shape[k] != ShapeKind::wall) {
-      m += b.mass[k];
-      ++n;
-    }
-  return n ? m / n : 0.0;
+    if (b.shape[k] != ShapeKind::wall) m += b.mass[k];
+  return m;
+}
+
+double mean_particle_mass(const Bodies& b) {
+  int n = 0;
+  for (int k = 0; k < b.size(); ++k) n += b.shape[k] != ShapeKind::wall;
+  return n ? particle_mass(b) / n : 0.0;
 }
 
 }  // namespace
@@ -401,6 +409,7 @@ struct DriverState {
   int next_snapshot = 0;             // index of the next eps_q snapshot
   long long shear_start_step = 0;    // step index at the end of the compaction
   WallLoadSums interval_loads;       // the wall loads of the shear steps since the last series row
+  double right_reference_velocity = 0;  // ShearDrive::reference_velocity (m/s)
 };
 
 Metadata to_metadata(const DriverState& s) {
@@ -418,7 +427,8 @@ Metadata to_metadata(const DriverState& s) {
           {"interval_load_right", exact(s.interval_loads.right)},
           {"interval_load_top", exact(s.interval_loads.top)},
           {"interval_load_nominal", exact(s.interval_loads.lateral_nominal)},
-          {"interval_load_steps", std::to_string(s.interval_loads.steps)}};
+          {"interval_load_steps", std::to_string(s.interval_loads.steps)},
+          {"right_reference_velocity", exact(s.right_reference_velocity)}};
 }
 
 DriverState from_metadata(const Metadata& m, const std::string& path) {
@@ -444,6 +454,8 @@ DriverState from_metadata(const Metadata& m, const std::string& path) {
     s.interval_loads.lateral_nominal = metadata_real(m, "interval_load_nominal", path);
     s.interval_loads.steps = static_cast<long long>(metadata_real(m, "interval_load_steps", path));
   }
+  // Checkpoints written before the wall's dashpot existed had none: its reference starts at 0.
+  if (m.count("right_reference_velocity")) s.right_reference_velocity = metadata_real(m, "right_reference_velocity", path);
   return s;
 }
 
@@ -509,20 +521,32 @@ ShearDrive shear_drive(const Simulation& simulation, const Metadata& metadata, c
   if (state.stage != BiaxialStage::shear && state.stage != BiaxialStage::done)
     throw InputError(path + ": the packing is not compacted yet (stage " + stage_name(state.stage) + ")");
   const Walls walls = find_walls(simulation.bodies());
-  return {walls.right, walls.top, state.top_velocity, state.shear_start_step};
+  return {walls.right, walls.top, state.top_velocity, state.shear_start_step, state.right_reference_velocity};
 }
 
 // Right wall: sigma0 times the current height (if its x is free); top wall: its imposed
 // velocity, ramped as (k + 1) / shear_ramp_steps over the first shear steps k.
 void drive_shear_walls(const BiaxialParameters& p, const ShearDrive& drive, Simulation& simulation) {
   Bodies& bodies = simulation.bodies();
-  if (bodies.control[drive.right][0] == DofControl::free)
-    bodies.dof_value[drive.right][0] = -p.sigma0 * box_inner_faces(bodies).height();
+  if (bodies.control[drive.right][0] == DofControl::free) {
+    // The dashpot -c (v - v_ref) as damping c and the force c v_ref (Bodies::damping).
+    const double c = p.wall_damping_steps > 0.0
+                         ? particle_mass(bodies) / (p.wall_damping_steps * p.time_step)
+                         : 0.0;
+    bodies.damping[drive.right][0] = c;
+    bodies.dof_value[drive.right][0] = -p.sigma0 * box_inner_faces(bodies).height() + c * drive.reference_velocity;
+  }
   const long long k = simulation.step_index() - drive.start_step;
   const double ramp =
       p.shear_ramp_steps > 0 && k < p.shear_ramp_steps ? double(k + 1) / double(p.shear_ramp_steps) : 1.0;
   bodies.dof_value[drive.top][1] = -drive.top_velocity * ramp;
   bodies.vy[drive.top] = -drive.top_velocity * ramp;
+}
+
+void advance_shear_drive(const BiaxialParameters& p, ShearDrive& drive, const Simulation& simulation) {
+  if (!(p.wall_damping_steps > 0.0)) return;
+  drive.reference_velocity += (simulation.bodies().vx[drive.right] - drive.reference_velocity) /
+                              p.wall_damping_reference_steps;
 }
 
 namespace {
@@ -598,6 +622,9 @@ class BiaxialRun {
   void approach_walls();
   void push_walls();
   void release_loaded_walls(BodyForces& forces);
+  ShearDrive shear_drive_of_state() const {
+    return {walls_.right, walls_.top, state_.top_velocity, state_.shear_start_step, state_.right_reference_velocity};
+  }
   bool compaction_check(BodyForces& forces);
   // Compaction -> shear: the reference box, v_y, the shear's friction, compacted.h5.
   void start_shear();
@@ -676,7 +703,8 @@ void BiaxialRun::open_packing() {
 void BiaxialRun::start_shear_from_packing() {
   sim_->set_options(shear_step_options());
   state_.top_velocity = shear_top_velocity(state_.h0);
-  drive_shear_walls(p_, {walls_.right, walls_.top, state_.top_velocity, state_.shear_start_step}, *sim_);
+  state_.right_reference_velocity = sim_->bodies().vx[walls_.right];
+  drive_shear_walls(p_, shear_drive_of_state(), *sim_);
   write_snapshot_files((dir_ / "snapshots" / "compacted.h5").string());
   write_checkpoint();
 }
@@ -774,7 +802,8 @@ void BiaxialRun::start_shear() {
   state_.shear_start_step = sim_->step_index();
   sim_->set_options(shear_step_options());
   sim_->bodies().control[walls_.top][1] = DofControl::velocity;
-  drive_shear_walls(p_, {walls_.right, walls_.top, state_.top_velocity, state_.shear_start_step}, *sim_);
+  state_.right_reference_velocity = sim_->bodies().vx[walls_.right];
+  drive_shear_walls(p_, shear_drive_of_state(), *sim_);
   write_snapshot_files((dir_ / "snapshots" / "compacted.h5").string());
   write_checkpoint();
 }
@@ -836,7 +865,7 @@ void BiaxialRun::shear() {
   const BoxGeometry box0{0.0, state_.l0, 0.0, state_.h0};
   double eps_q = strains(box(), box0).eps_q;
   const ProgressOrigin origin{Clock::now(), sim_->step_index(), eps_q};
-  const ShearDrive drive{walls_.right, walls_.top, state_.top_velocity, state_.shear_start_step};
+  ShearDrive drive = shear_drive_of_state();
   // Unconverged steps of the shear and since the last series row, from the step history
   // (entry k is step k + 1), so that a resumed run counts what the straight one does.
   const StepHistory& history = sim_->history();
@@ -848,6 +877,8 @@ void BiaxialRun::shear() {
   while (eps_q < p_.eps_q_max) {
     drive_shear_walls(p_, drive, *sim_);
     const StepReport r = sim_->step();
+    advance_shear_drive(p_, drive, *sim_);
+    state_.right_reference_velocity = drive.reference_velocity;
     unconverged_total_.add(r.solver.status, r.solver.error);
     unconverged_interval_.add(r.solver.status, r.solver.error);
     dump_if_asked();

@@ -87,6 +87,14 @@ struct BiaxialParameters {
   // particles and cuts the unconverged steps 2-8x (docs/results/quasi-static.md).
   std::string overlap_removal = "projection";
   double wall_mass_ratio = 1.0;        // wall mass / (mean particle mass * sqrt(N))
+  // A dashpot on the pushed right wall during the shear (0: none): damping
+  // c = (mass of the particles) / (wall_damping_steps h) on the wall's x (Bodies::damping,
+  // implicit in the step), towards the wall's own velocity averaged over
+  // wall_damping_reference_steps (an exponential mean), so that it damps the wall's
+  // fluctuations without moving its mean load off sigma0 h. A shear setting: a packing
+  // made without it can be sheared with it (docs/results/quasi-static.md).
+  double wall_damping_steps = 0.0;              // steps, >= 0
+  double wall_damping_reference_steps = 500.0;  // steps, >= 1
   // Compaction: stop when, at a check, E_kin < kinetic_ratio * sigma0 * V, the solid
   // fraction changed by less than fraction_change (relative) since the last check, and
   // the contact forces on the pushed walls balance sigma0 * length within force_balance.
@@ -164,13 +172,17 @@ struct ShearDrive {
   int right = -1, top = -1;      // body indices of the pushed right and the moving top wall
   double top_velocity = 0.0;     // m/s, downward
   long long start_step = 0;      // step index at the end of the compaction
+  double reference_velocity = 0.0;  // the right wall's dashpot's reference (m/s; wall_damping_steps > 0)
 };
 // From a biaxial snapshot's metadata (snapshots/compacted.h5, checkpoints in the shear).
 // Throws InputError naming `path` when it is not one.
 ShearDrive shear_drive(const Simulation& simulation, const std::map<std::string, std::string>& metadata,
                        const std::string& path);
-// Sets the walls' force and velocity for the next step.
+// Sets the walls' force, damping and velocity for the next step.
 void drive_shear_walls(const BiaxialParameters& parameters, const ShearDrive& drive, Simulation& simulation);
+// After a step: the dashpot's reference velocity follows the right wall's velocity,
+// v_ref += (v_wall - v_ref) / wall_damping_reference_steps (nothing without damping).
+void advance_shear_drive(const BiaxialParameters& parameters, ShearDrive& drive, const Simulation& simulation);
 
 // The driver's stages, in order: the isotropic compaction, the shear (the biaxial
 // compression proper), the end. A checkpoint records the stage it was written in

@@ -129,6 +129,7 @@ TEST_CASE("a snapshot round-trips state, contacts, options, history and metadata
   Bodies bodies = mixed_packing();
   bodies.control[1][0] = DofControl::free;
   bodies.dof_value[1] = {-2.0, 0.1, 0.0};
+  bodies.damping[1] = {3.5, 0.0, 0.25};
   bodies.material[5] = 2;
   Simulation sim(bodies, options);
   for (int n = 0; n < 600; ++n) sim.step();
@@ -153,6 +154,7 @@ TEST_CASE("a snapshot round-trips state, contacts, options, history and metadata
   CHECK(p.material == q.material);
   CHECK(p.control == q.control);
   CHECK(p.dof_value == q.dof_value);
+  CHECK(p.damping == q.damping);
   const Contacts &c = sim.contacts(), &d = back.contacts();
   REQUIRE(c.size() > 10);
   CHECK(c.body_i == d.body_i);

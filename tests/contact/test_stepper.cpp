@@ -100,6 +100,10 @@ TEST_CASE("a Simulation rejects an invalid scene with one line", "[stepper]") {
     bodies.mass[0] = 0.0;
     CHECK_THROWS_WITH(Simulation(bodies), Catch::Contains("body 0: mass must be > 0"));
   }
+  SECTION("negative damping") {
+    bodies.damping[0][1] = -1.0;
+    CHECK_THROWS_WITH(Simulation(bodies), Catch::Contains("body 0: damping must be finite and >= 0"));
+  }
   SECTION("a material outside the friction table") {
     bodies.material[0] = 4;
     CHECK_THROWS_WITH(Simulation(bodies), Catch::Contains("material 4"));
@@ -200,6 +204,65 @@ TEST_CASE("imposed DOFs are not unknowns: their velocity enters q", "[stepper]")
   CHECK(gap == Approx(1e-4).epsilon(1e-9));
   CHECK(sim.local_problem().q[0] == Approx(-0.1 - v + gap / (options.time_step * options.theta)).epsilon(1e-12));
   CHECK(sim.bodies().vx[wall] == v);
+}
+
+TEST_CASE("a damped DOF is the theta-method's dashpot: v+ = v- + h (F - c v-) / (m + h theta c)", "[stepper]") {
+  // formulation.md §1, "a damped DOF": with F constant the recurrence is v+ = a v- + b,
+  // a = (m - h (1 - theta) c) / (m + h theta c), b = h F / (m + h theta c), whose fixed
+  // point is the dashpot's terminal velocity F / c.
+  const double R = 0.01, F = 0.3, c = 400.0, v0 = 0.05;
+  const int steps = 60;
+  for (double theta : {0.5, 0.75, 1.0}) {
+    Bodies bodies;
+    const int disk = bodies.add_disk(0.0, 0.0, R, 1000.0);
+    bodies.vx[disk] = v0;
+    bodies.dof_value[disk][0] = F;
+    bodies.damping[disk][0] = c;
+    StepOptions options;
+    options.gravity_on = false;
+    options.theta = theta;
+    Simulation sim(bodies, options);
+    const double m = bodies.mass[disk], h = options.time_step;
+    const double a = (m - h * (1.0 - theta) * c) / (m + h * theta * c), b = h * F / (m + h * theta * c);
+    double v = v0, x = 0.0;
+    for (int n = 0; n < steps; ++n) {
+      sim.step();
+      const double v_next = a * v + b;
+      x += h * ((1.0 - theta) * v + theta * v_next);
+      v = v_next;
+    }
+    CAPTURE(theta);
+    CHECK(sim.bodies().vx[disk] == Approx(v).epsilon(1e-13));
+    CHECK(sim.bodies().x[disk] == Approx(x).epsilon(1e-12));
+    CHECK(v == Approx(F / c + std::pow(a, steps) * (v0 - F / c)).epsilon(1e-12));
+    CHECK(std::abs(v - F / c) < 1e-3 * std::abs(v0 - F / c));  // near the terminal velocity
+    CHECK(sim.bodies().vy[disk] == 0.0);                          // the undamped, unforced y stays at rest
+  }
+}
+
+TEST_CASE("a damped DOF carries the same static load, and damping on an imposed DOF does nothing", "[stepper]") {
+  // A disk pushed by F against a fixed wall: at rest the contact carries F whatever the
+  // damping (the dashpot's force vanishes with the velocity).
+  const double R = 0.01, t = 0.002, F = 2.0;
+  Bodies bodies;
+  const int wall = bodies.add_wall(-0.5 * t, -0.1, -0.5 * t, 0.1, t);
+  bodies.damping[wall][0] = 1e6;  // an imposed DOF: no effect
+  bodies.dof_value[wall][0] = 0.0;
+  const int disk = bodies.add_disk(R + 1e-3, 0.0, R, 1000.0);
+  bodies.vx[disk] = -0.2;
+  bodies.dof_value[disk][0] = -F;
+  bodies.damping[disk][0] = 50.0;
+  StepOptions options;
+  options.gravity_on = false;
+  options.detection.alert_distance = 0.2 * R;
+  options.solver_options.tolerance = 1e-12;
+  Simulation sim(bodies, options);
+  for (int n = 0; n < 400; ++n) sim.step();
+  REQUIRE(sim.contacts().size() == 1);
+  CHECK(sim.contacts().rn[0] / options.time_step == Approx(F).epsilon(1e-8));
+  CHECK(std::abs(sim.bodies().vx[disk]) < 1e-9);
+  CHECK(sim.bodies().vx[wall] == 0.0);
+  CHECK(sim.bodies().x[wall] == -0.5 * t);
 }
 
 TEST_CASE("the frictionless disk shortcuts give the general path's positions", "[stepper]") {

@@ -28,10 +28,12 @@ namespace fs = std::filesystem;
 namespace {
 
 // A tiny, fast run: 40 disks or RCR, eps_q up to 0.02.
-std::string tiny_args(double eta, const std::string& out) {
+// `more`: further --set items, each with its leading comma.
+std::string tiny_args(double eta, const std::string& out, const std::string& more = "") {
   std::ostringstream a;
   a << nscd_binary() << " biaxial --preset quick --eta " << eta
-    << " --set particles=40,eps_q_max=0.02,checkpoint_every=50,series_every=10 --quiet --no-plots --out " << out;
+    << " --set particles=40,eps_q_max=0.02,checkpoint_every=50,series_every=10" << more << " --quiet --no-plots --out "
+    << out;
   return a.str();
 }
 
@@ -152,9 +154,12 @@ TEST_CASE("biaxial: the quick preset's run ends every shear step converged", "[b
 }
 
 TEST_CASE("biaxial: a run killed at random moments resumes to the same final state", "[biaxial][resume]") {
+  // With the right wall's dashpot too: its reference velocity is part of the checkpoint.
+  const std::string more = GENERATE(as<std::string>{}, "", ",wall_damping_steps=5");
+  CAPTURE(more);
   TempDir tmp;
   const std::string straight = tmp.file("straight");
-  REQUIRE(run_command(tiny_args(0.3, straight)).exit_code == 0);
+  REQUIRE(run_command(tiny_args(0.3, straight, more)).exit_code == 0);
   const Snapshot reference = read_snapshot(straight + "/checkpoint.h5");
 
   const std::string killed = tmp.file("killed");
@@ -163,7 +168,7 @@ TEST_CASE("biaxial: a run killed at random moments resumes to the same final sta
   for (int delay_ms : {300, 700, 1100}) {
     const bool fresh = !fs::exists(fs::path(killed) / "checkpoint.h5");
     const std::string command =
-        fresh ? tiny_args(0.3, killed) : nscd_binary() + " biaxial --resume --quiet --no-plots --out " + killed;
+        fresh ? tiny_args(0.3, killed, more) : nscd_binary() + " biaxial --resume --quiet --no-plots --out " + killed;
     const std::string shell = "(" + command + " > /dev/null 2>&1 & pid=$!; sleep " +
                               std::to_string(delay_ms / 1000.0) + "; kill -9 $pid 2>/dev/null && echo killed; wait $pid)";
     const auto r = run_command(shell);
@@ -180,7 +185,7 @@ TEST_CASE("biaxial: a run killed at random moments resumes to the same final sta
     INFO(r.output);
     REQUIRE(r.exit_code == 0);
   } else {
-    REQUIRE(run_command(tiny_args(0.3, killed)).exit_code == 0);
+    REQUIRE(run_command(tiny_args(0.3, killed, more)).exit_code == 0);
   }
   const Snapshot resumed = read_snapshot(killed + "/checkpoint.h5");
   const Bodies& a = reference.simulation.bodies();
@@ -434,6 +439,50 @@ TEST_CASE("drive_shear_walls: sigma0 on the right wall, the top wall's speed ram
     CHECK(b.dof_value[n - 2][0] == Approx(-p.sigma0 * box_inner_faces(b).height()).epsilon(1e-15));
     sim.step();
   }
+}
+
+TEST_CASE("the right wall's dashpot: c = particle mass / (K h) towards an exponential mean of its velocity", "[biaxial]") {
+  BiaxialParameters p;
+  p.particles = 20;
+  p.eta = 0.3;
+  p.wall_damping_steps = 4.0;
+  p.wall_damping_reference_steps = 10.0;
+  Simulation sim(build_biaxial_scene(p), biaxial_step_options(p));
+  const int n = sim.bodies().size(), right = n - 2;
+  double particle_mass = 0.0;
+  for (int k = 0; k < n; ++k)
+    if (sim.bodies().shape[k] != ShapeKind::wall) particle_mass += sim.bodies().mass[k];
+  const double c = particle_mass / (4.0 * p.time_step);
+  ShearDrive drive{right, n - 1, 0.02, sim.step_index(), 0.01};
+  sim.bodies().control[right][0] = DofControl::free;
+  sim.bodies().control[n - 1][1] = DofControl::velocity;
+  for (int k = 0; k < 6; ++k) {
+    drive_shear_walls(p, drive, sim);
+    const Bodies& b = sim.bodies();
+    CHECK(b.damping[right][0] == Approx(c).epsilon(1e-14));
+    CHECK(b.damping[right][1] == 0.0);
+    CHECK(b.dof_value[right][0] ==
+          Approx(-p.sigma0 * box_inner_faces(b).height() + c * drive.reference_velocity).epsilon(1e-14));
+    sim.step();
+    const double before = drive.reference_velocity;
+    advance_shear_drive(p, drive, sim);
+    CHECK(drive.reference_velocity == Approx(before + (sim.bodies().vx[right] - before) / 10.0).epsilon(1e-14));
+  }
+  // Without the dashpot: no damping, sigma0 alone, the reference left alone.
+  p.wall_damping_steps = 0.0;
+  drive_shear_walls(p, drive, sim);
+  CHECK(sim.bodies().damping[right][0] == 0.0);
+  CHECK(sim.bodies().dof_value[right][0] == Approx(-p.sigma0 * box_inner_faces(sim.bodies()).height()).epsilon(1e-15));
+  const double kept = drive.reference_velocity;
+  sim.step();
+  advance_shear_drive(p, drive, sim);
+  CHECK(drive.reference_velocity == kept);
+  // Bad values are refused by name.
+  p.wall_damping_steps = -1.0;
+  CHECK_THAT(p.validate(), Catch::Matchers::Contains("wall_damping_steps must be a finite number >= 0"));
+  p.wall_damping_steps = 1.0;
+  p.wall_damping_reference_steps = 0.5;
+  CHECK_THAT(p.validate(), Catch::Matchers::Contains("wall_damping_reference_steps must be a finite number >= 1"));
 }
 
 TEST_CASE("the presets' solver settings: Anderson mixing for quick and small, plain sweeps for paper", "[biaxial]") {

@@ -222,8 +222,12 @@ TEST_CASE("quasi-static check: the fixed wall's load is the pushed wall's plus t
   Snapshot snap = read_snapshot(path);
   Simulation& sim = snap.simulation;
   Config config = biaxial_preset_config("quick");
-  const BiaxialParameters p = BiaxialParameters::from_config(config);
-  const ShearDrive drive = shear_drive(sim, snap.metadata, path);
+  // With the right wall's dashpot too: it acts on the wall, not on the particles.
+  const double damping_steps = GENERATE(0.0, 5.0);
+  CAPTURE(damping_steps);
+  BiaxialParameters p = BiaxialParameters::from_config(config);
+  p.wall_damping_steps = damping_steps;
+  ShearDrive drive = shear_drive(sim, snap.metadata, path);
   const BoxWalls walls = box_walls(sim.bodies());
   const auto momentum_x = [&] {
     const Bodies& b = sim.bodies();
@@ -237,6 +241,7 @@ TEST_CASE("quasi-static check: the fixed wall's load is the pushed wall's plus t
     drive_shear_walls(p, drive, sim);
     const double before = momentum_x();
     sim.step();
+    advance_shear_drive(p, drive, sim);
     const WallLoads loads = wall_loads(sim.contacts(), sim.options().time_step, walls);
     const double scale = p.sigma0 * box_inner_faces(sim.bodies()).height() * sim.options().time_step;
     worst = std::max(worst, std::abs(momentum_x() - before - (loads.left - loads.right) * sim.options().time_step) / scale);
