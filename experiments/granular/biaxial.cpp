@@ -42,18 +42,20 @@ const std::vector<BiaxialPreset>& biaxial_presets() {
     small.preset = "small";
     small.particles = 2000;
     small.eps_q_max = 0.4;
-    // At 2000 particles the fixed wall's swing is a mode of the packing at the grains'
-    // inertial time, fed by the shear's rearrangements and by each step's residual: an 8x
-    // slower shear than 1e-3 and a 3e-5 tolerance bring the walls' interval means within
-    // the check in 22 of 24 runs (3 seeds; left wall std 0.05-0.10, the two others at
-    // 0.103-0.104), against 0 of 24 runs at 1e-3 with tol 1e-4 (0.21-0.37) and 2 of 8 at
-    // I = 2.5e-4, for about 5.5 times the steps per run (docs/results/quasi-static.md).
-    // No setting measured passes at every eta. The top
+    // At 2000 particles the fixed wall's swing is the packing's momentum changes, fed by
+    // the shear's rearrangements: it falls with the shear rate. I = 1.25e-4 with a
+    // 3e-5 tolerance left the walls' interval means within the check in 22 of 24 runs (3
+    // seeds) but failed at 3 of 8 etas of seed 1 (0.101-0.112, 0 of 24 runs at I = 1e-3);
+    // 0.75 of both, (9.375e-5, 2.25e-5), passes at the five etas measured (seed 1: 0.072-
+    // 0.074 where the former failed, 0.062-0.063 where it came closest), at 1.6-1.8 times
+    // its sweeps per run and with the same contact network. The tolerance scales with I (tol / I = 0.24): it puts each step at
+    // the knee of its error curve, where the network's numbers stay those of the former
+    // setting (docs/results/quasi-static.md, last sections). The top
     // wall reaches v_y over 20 steps, about the inertial time sqrt(m / p) (22 steps), so
     // that the first shear steps are not a shock through the rigid packing: they then
     // converge (the first step ended at the 20000-sweep cap in 6 of 8 runs without it).
-    small.inertia_number = 1.25e-4;
-    small.tolerance = 3e-5;
+    small.inertia_number = 9.375e-5;
+    small.tolerance = 2.25e-5;
     small.shear_ramp_steps = 20;
     // The hybrid policy (StepOptions::fallback_after): every 5000 sweeps of a step nsgs has
     // not finished, up to 2000 pg iterations from nsgs' iterate while nsgs goes on, and
