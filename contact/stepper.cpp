@@ -511,7 +511,7 @@ void Simulation::compute_free_velocity() {
       } else {
         const double c = bodies_.damping[b][k];
         double acceleration;
-        if (c == 0.0) {
+        if (c == 0.0) {  // undamped: the formula as it was, the same bits
           acceleration = value / dof_mass(bodies_, b, k);
           if (options_.gravity_on && k < 2) acceleration += options_.gravity[k];
         } else {
@@ -587,7 +587,8 @@ void Simulation::build_contact_operator(int d) {
   const int nb = bodies_.size();
   for (int b = 0; b < nb; ++b)
     for (int k = 0; k < 3; ++k)
-      if (const int row = unknown_of_[3 * b + k]; row >= 0) f_[row] = step_mass(bodies_, b, k, options_.time_step, options_.theta) * v_free_[3 * b + k];
+      if (const int row = unknown_of_[3 * b + k]; row >= 0)
+        f_[row] = step_mass(bodies_, b, k, options_.time_step, options_.theta) * v_free_[3 * b + k];
 }
 
 // v+ = v_free + M^-1 H r on the unknowns, v_free elsewhere; x+ = x- + h ((1 - theta) v- + theta v+) (§1).

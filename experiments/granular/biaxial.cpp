@@ -48,9 +48,10 @@ const std::vector<BiaxialPreset>& biaxial_presets() {
     // seeds) but failed at 3 of 8 etas of seed 1 (0.101-0.112, 0 of 24 runs at I = 1e-3);
     // 0.75 of both, (9.375e-5, 2.25e-5), passes at the five etas measured (seed 1: 0.072-
     // 0.074 where the former failed, 0.062-0.063 where it came closest), at 1.6-1.8 times
-    // its sweeps per run and with the same contact network. The tolerance scales with I (tol / I = 0.24): it puts each step at
-    // the knee of its error curve, where the network's numbers stay those of the former
-    // setting (docs/results/quasi-static.md, last sections). The top
+    // its sweeps per run and with the same contact network. The tolerance scales with I
+    // (tol / I = 0.24): it puts each step at the knee of its error curve, where the
+    // network's numbers stay those of the former setting (docs/results/quasi-static.md,
+    // last sections). The top
     // wall reaches v_y over 20 steps, about the inertial time sqrt(m / p) (22 steps), so
     // that the first shear steps are not a shock through the rigid packing: they then
     // converge (the first step ended at the 20000-sweep cap in 6 of 8 runs without it).

@@ -92,7 +92,8 @@ struct BiaxialParameters {
   // implicit in the step), towards the wall's own velocity averaged over
   // wall_damping_reference_steps (an exponential mean), so that it damps the wall's
   // fluctuations without moving its mean load off sigma0 h. A shear setting: a packing
-  // made without it can be sheared with it (docs/results/quasi-static.md).
+  // made without it can be sheared with it. Measured: it raises the fixed wall's swing
+  // (docs/tried.md, "A dashpot on the pushed wall"), so every preset has 0.
   double wall_damping_steps = 0.0;              // steps, >= 0
   double wall_damping_reference_steps = 500.0;  // steps, >= 1
   // Compaction: stop when, at a check, E_kin < kinetic_ratio * sigma0 * V, the solid
