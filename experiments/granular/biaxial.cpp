@@ -46,8 +46,8 @@ const std::vector<BiaxialPreset>& biaxial_presets() {
     // the shear's rearrangements: it falls with the shear rate. I = 1.25e-4 with a
     // 3e-5 tolerance left the walls' interval means within the check in 22 of 24 runs (3
     // seeds) but failed at 3 of 8 etas of seed 1 (0.101-0.112, 0 of 24 runs at I = 1e-3);
-    // 0.75 of both, (9.375e-5, 2.25e-5), passes at the five etas measured (seed 1: 0.072-
-    // 0.074 where the former failed, 0.062-0.063 where it came closest), at 1.6-1.8 times
+    // 0.75 of both, (9.375e-5, 2.25e-5), passes at the seven etas measured (seed 1: 0.072-
+    // 0.074 where the former failed, 0.046-0.063 at the others), at 1.6-1.8 times
     // its sweeps per run and with the same contact network. The tolerance scales with I
     // (tol / I = 0.24): it puts each step at the knee of its error curve, where the
     // network's numbers stay those of the former setting (docs/results/quasi-static.md,
