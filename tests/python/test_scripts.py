@@ -232,3 +232,27 @@ def test_written_files_are_readable_as_files_opened_there(tmp_path):
     assert open(path).read() == "text\n"
     assert os.stat(path).st_mode & 0o777 == 0o644
     assert [p.name for p in tmp_path.iterdir()] == ["report.md"]
+
+
+def test_sweep_report_lists_the_verdicts_that_changed_against_an_earlier_report(tmp_path):
+    """--previous: a verdict that flipped is listed with both statistics; the others counted."""
+    sys.path.insert(0, os.path.join(ROOT, "scripts"))
+    import sweep_report
+    (tmp_path / "comparison.md").write_text(
+        "# Elongation sweep\n\n## Comparison\n\n"
+        "| quantity | η = 0.00 | paper's trend | ours | matches |\n|---|---|---|---|---|\n"
+        "| z residual | 3.1 | monotone up | ρ = +0.43 | **no** |\n"
+        "| a_c | 0.3 | monotone up | ρ = +1.00 | **yes** |\n"
+        "| q/p (snapshots) | 0.31 |  |  |  |\n"
+        "| k_cc \\| k_cs | 1.0 | crossing | η = 0.68 | **no** |\n\n"
+        "## Quasi-static check\n\n| run | passed |\n|---|---|\n| eta_0.00_seed_1 | **no** |\n")
+    before = sweep_report.read_verdicts(str(tmp_path / "comparison.md"))
+    assert before == {"z residual": ("ρ = +0.43", "no"), "a_c": ("ρ = +1.00", "yes"),
+                      "k_cc | k_cs": ("η = 0.68", "no")}
+    now = {"z residual": ("ρ = +0.93", "yes"), "a_c": ("ρ = +0.99", "yes"), "P(c) peak": ("ρ = 0", "no")}
+    text = "\n".join(sweep_report.changed_verdicts_md(now, before, "old"))
+    assert "| z residual | ρ = +0.43 | no | ρ = +0.93 | **yes** |" in text
+    assert "a_c |" not in text.split("1 verdict(s) changed")[0].split("|---|")[-1]
+    assert "Judged here only: P(c) peak." in text
+    assert "Judged in the earlier report only: k_cc | k_cs." in text
+    assert "1 verdict(s) changed, 1 unchanged." in text
