@@ -256,3 +256,35 @@ def test_sweep_report_lists_the_verdicts_that_changed_against_an_earlier_report(
     assert "Judged here only: P(c) peak." in text
     assert "Judged in the earlier report only: k_cc | k_cs." in text
     assert "1 verdict(s) changed, 1 unchanged." in text
+
+
+def test_isostaticity_finds_a_frictionless_disk_packing_isostatic(tmp_path):
+    """The compaction is frictionless: its disks' backbone carries one point contact per DOF
+    (Roux 2000), and the counts add up."""
+    import pytest
+    nscd = os.path.join(ROOT, "build", "nscd")
+    if not os.path.exists(nscd):
+        pytest.skip("build/nscd missing")
+    run = tmp_path / "disks"
+    tiny_biaxial_run(nscd, run, eta=0.0, particles=60, eps_q_max=0.0)
+    done = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "isostaticity"),
+                           str(run / "snapshots" / "compacted.h5")], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    fields = dict(part.strip().rsplit(" ", 1) for part in done.stdout.split(":", 1)[1].split(","))
+    backbone = int(fields["backbone"])
+    assert 0.8 * 60 <= backbone <= 60
+    assert abs(float(fields["N_c/N_f"]) - 1.0) <= 0.05
+    assert int(fields["DOFs"]) >= 2 * backbone          # 2 per disk, and the pushed walls' free DOFs
+    assert float(fields["z_pairs"]) == float(fields["z_points"])  # disks: no side-side contacts
+
+
+def test_isostaticity_refuses_bad_input_in_one_line(tmp_path):
+    script = os.path.join(ROOT, "scripts", "isostaticity")
+    not_hdf5 = tmp_path / "x.h5"
+    not_hdf5.write_text("text")
+    for args, words in (([str(tmp_path / "missing.h5")], "no such file"), ([str(not_hdf5)], "x.h5"),
+                        ([str(not_hdf5), "--min-contacts", "0"], "--min-contacts")):
+        done = subprocess.run([sys.executable, script, *args], capture_output=True, text=True, timeout=60)
+        assert done.returncode == 2 and done.stdout == ""
+        lines = done.stderr.strip().splitlines()
+        assert len(lines) == 1 and words in lines[0], done.stderr
