@@ -1,4 +1,5 @@
-// ipm: primal-dual interior-point method for 2D (and normal-only) Coulomb friction.
+// ipm: primal-dual interior-point method for 2D (and normal-only) Coulomb friction; 3D
+// problems go to the second-order-cone path of solvers/ipm_soc.cpp.
 //
 // In 2D the friction cone is polyhedral: K_a = { r : |r_T| <= mu r_N } is spanned by
 // the two rays b_+ = (1, -mu) and b_- = (1, mu), and its dual K_a* by the two
@@ -70,6 +71,10 @@
 #include <sstream>
 
 namespace nscd {
+
+// The 3D path: solvers/ipm_soc.cpp.
+Vector ipm_soc_impulses(const LocalProblem& problem, const SparseMatrix& W, const SolverOptions& options,
+                        SolveMonitor& monitor, SolverReport& report);
 
 namespace {
 
@@ -740,6 +745,12 @@ Vector IpmSolver::iterate(const LocalProblem& problem, const SolverOptions& opti
       return warm_start;
     }
   }
+  if (d == 3) {
+    // The second-order cones (solvers/ipm_soc.cpp), in the contact form.
+    if (problem.W.size() > 0) return ipm_soc_impulses(problem, problem.W, options, monitor, report);
+    const SparseMatrix assembled = problem.factors.H.transpose() * problem.factors.G;
+    return ipm_soc_impulses(problem, assembled, options, monitor, report);
+  }
   const double qnorm = problem.q.norm();
 
   const Vector minv = problem.factors.empty() ? Vector() : diagonal_inverse_mass(problem.factors);
@@ -868,10 +879,10 @@ std::string IpmOptions::validate() const {
 const SolverEntry& ipm_entry() {
   static const SolverEntry entry{
       .name = "ipm",
-      .description = "primal-dual interior point (Mehrotra) on the 2D polyhedral cones, De Saxce's term linearised (semismooth), Newton systems in body form when M is known",
+      .description = "primal-dual interior point (Mehrotra): 2D on the polyhedral cones, Newton systems in body form when M is known; 3D on the second-order cones; De Saxce's term linearised (semismooth)",
       .make = [] { return std::make_unique<IpmSolver>(); },
       .supports_1d = true,
-      .supports_3d = false,
+      .supports_3d = true,
       .uses_factors = true,
       .validate_options = [](const SolverOptions& options) { return options.ipm.validate(); },
   };

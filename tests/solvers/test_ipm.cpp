@@ -1,4 +1,4 @@
-// ipm (solvers/ipm.cpp): tight tolerances on the shared 2D problems, the body form on
+// ipm (solvers/ipm.cpp, solvers/ipm_soc.cpp): tight tolerances on the shared 2D and 3D problems, the body form on
 // factors and on a global problem against the contact form, normal-only problems, and an
 // honest status when the (kept for comparison) lagged friction term stalls.
 #include <catch2/catch.hpp>
@@ -194,4 +194,90 @@ TEST_CASE("ipm with the lagged friction term reports its stall as a status", "[i
   CHECK(report.status == SolverStatus::max_iterations);
   CHECK(report.error > 1e-10);
   CHECK(report.error == Approx(local_error(file.local, s.r).error));
+}
+
+// ------------------------------------------------------------------ 3D (solvers/ipm_soc.cpp)
+
+namespace {
+
+// A 3D problem built from a known solution: each contact separating, sticking or sliding
+// (in turn), a dense symmetric positive definite W, q = u* - W r*.
+struct Known3D {
+  LocalProblem problem;
+  Vector r, u;
+};
+
+Known3D known_3d_problem(int contacts, double mu, std::mt19937& rng) {
+  std::normal_distribution<double> normal;
+  std::uniform_real_distribution<double> uniform(0.2, 1.0);
+  const int m = 3 * contacts;
+  const Eigen::MatrixXd B = Eigen::MatrixXd::NullaryExpr(m, m, [&] { return normal(rng); });
+  const Eigen::MatrixXd W = B * B.transpose() / m + Eigen::MatrixXd::Identity(m, m);
+  Known3D k;
+  k.r = Vector::Zero(m);
+  k.u = Vector::Zero(m);
+  for (int a = 0; a < contacts; ++a) {
+    const double angle = 6.283185307179586 * uniform(rng);
+    const Eigen::Vector2d t(std::cos(angle), std::sin(angle));
+    switch (a % 3) {
+      case 0:  // separating: r = 0, u_N > 0
+        k.u.segment<3>(3 * a) << uniform(rng), normal(rng), normal(rng);
+        break;
+      case 1:  // sticking: |r_T| < mu r_N, u = 0
+        k.r[3 * a] = uniform(rng);
+        k.r.segment<2>(3 * a + 1) = 0.5 * mu * k.r[3 * a] * t;
+        break;
+      default:  // sliding: r_T = -mu r_N t, u_N = 0, u_T = |u_T| t
+        k.r[3 * a] = uniform(rng);
+        k.r.segment<2>(3 * a + 1) = -mu * k.r[3 * a] * t;
+        k.u.segment<2>(3 * a + 1) = uniform(rng) * t;
+    }
+  }
+  k.problem.dimension = 3;
+  k.problem.W = W.sparseView();
+  k.problem.q = k.u - W * k.r;
+  k.problem.mu = Vector::Constant(contacts, mu);
+  return k;
+}
+
+}  // namespace
+
+TEST_CASE("ipm (3D) finds a known solution with every contact state to 1e-10", "[ipm]") {
+  std::mt19937 rng(11);
+  const Known3D k = known_3d_problem(30, 0.3, rng);
+  REQUIRE(local_error(k.problem, k.r).error <= 1e-14);
+  Solution s;
+  const SolverReport report = find_solver("ipm")->make()->solve(k.problem, tight(1e-10), s);
+  INFO(report.message << ", " << report.iterations << " iterations");
+  CHECK(report.status == SolverStatus::converged);
+  CHECK(local_error(k.problem, s.r).error <= 1e-10);
+  CHECK((s.r - k.r).norm() <= 1e-6 * k.r.norm());
+}
+
+TEST_CASE("ipm reaches 1e-10 on the shared 3D problems", "[ipm]") {
+  const std::string name =
+      GENERATE(as<std::string>{}, "Box_Stacks-i0122-82-5.hdf5", "Capsules-i125-1213.hdf5");
+  INFO(name);
+  const FclibFile file = read_fclib(test::shared_problem(name));
+  REQUIRE(file.dimension() == 3);
+  auto solver = find_solver("ipm")->make();
+  Solution s;
+  const SolverOptions options = tight(1e-10);
+  const SolverReport report = file.kind == FclibKind::local ? solver->solve(file.local, options, s)
+                                                           : solver->solve_global(file.global, options, s);
+  INFO(report.message << ", " << report.iterations << " iterations");
+  CHECK(report.status == SolverStatus::converged);
+  CHECK(report.error <= 1e-10);
+  if (file.kind == FclibKind::local) CHECK(local_error(file.local, s.r).error <= 1e-10);
+  else CHECK(report.equation_residual <= 1e-12);
+}
+
+TEST_CASE("ipm refuses frictionless contacts in a 3D problem with a status, not a wrong answer", "[ipm]") {
+  std::mt19937 rng(5);
+  Known3D k = known_3d_problem(6, 0.3, rng);
+  k.problem.mu[4] = 0.0;
+  Solution s;
+  const SolverReport report = find_solver("ipm")->make()->solve(k.problem, tight(1e-10), s);
+  CHECK(report.status == SolverStatus::invalid_input);
+  CHECK_THAT(report.message, Catch::Matchers::Contains("contact 4 is frictionless"));
 }
