@@ -25,8 +25,9 @@
 // (t . (u_T + du_T) < 0: across the kink of |u_T|, where the linearisation undershoots),
 // that contact's E row is dropped and the direction computed once more (the 3D form of the
 // 2D path's sign flips, IpmOptions::lag_sign_flips). The step is step_fraction of the
-// largest that keeps x and w in L (a quadratic per cone). Frictionless 3D contacts are not
-// handled (D is not defined): refused with invalid_input.
+// largest that keeps x and w in L (a quadratic per cone). Only D^-1 = diag(1, mu, mu) is ever
+// applied, so a frictionless contact needs no case of its own: r_T = mu x_T = 0 and
+// w_T = mu u_T = 0, and its complementarity reduces to x_0 w_0 = 0.
 //
 // The variables are scaled as in 2D (largest |q| = 1, mean W_NN = 1); convergence is the
 // error of formulation.md §4 on the unscaled r with u = W r + q, and the best iterate is
@@ -238,13 +239,6 @@ Vector ipm_soc_impulses(const LocalProblem& problem, const SparseMatrix& W, cons
   const auto& settings = options.ipm;
   const int nc = problem.contacts(), m = 3 * nc;
   Vector best_r = Vector::Zero(m);
-  for (int a = 0; a < nc; ++a)
-    if (!(problem.mu[a] > 0.0)) {
-      report.status = SolverStatus::invalid_input;
-      report.message = "ipm: contact " + std::to_string(a) +
-                       " is frictionless (mu = 0) in a 3D problem, which ipm does not handle (nsgs, pg and fb-newton do)";
-      return best_r;
-    }
   // Scaling: largest |q| = 1, mean W_NN = 1 (u = V u', r = R r').
   double wnn = 0.0;
   for (int a = 0; a < nc; ++a) wnn += W.coeff(3 * a, 3 * a);
@@ -255,6 +249,17 @@ Vector ipm_soc_impulses(const LocalProblem& problem, const SparseMatrix& W, cons
   const Vector qs = problem.q / V;
   const Vector& mu = problem.mu;
 
+  // r = 0 solves the problems whose q opens every contact, which the interior start only
+  // approaches: take it when it meets the tolerance (q = 0 included).
+  {
+    const Vector zero = Vector::Zero(m);
+    const double zero_error = local_error(problem, zero, problem.q).error;
+    if (zero_error <= options.tolerance) {
+      monitor.record(0, zero_error, zero);
+      report.iterations = 0;
+      return zero;
+    }
+  }
   SocNewton newton(Ws, mu, settings.damping);
   Vector x = Vector::Zero(m), w = Vector::Zero(m);
   for (int a = 0; a < nc; ++a) x[3 * a] = w[3 * a] = settings.initial_slack;

@@ -272,12 +272,29 @@ TEST_CASE("ipm reaches 1e-10 on the shared 3D problems", "[ipm]") {
   else CHECK(report.equation_residual <= 1e-12);
 }
 
-TEST_CASE("ipm refuses frictionless contacts in a 3D problem with a status, not a wrong answer", "[ipm]") {
+TEST_CASE("ipm (3D) solves frictionless contacts among frictional ones, and q = 0 at once", "[ipm]") {
   std::mt19937 rng(5);
-  Known3D k = known_3d_problem(6, 0.3, rng);
-  k.problem.mu[4] = 0.0;
+  Known3D k = known_3d_problem(12, 0.3, rng);
+  // Contacts 4 and 7 frictionless and pressed: r_T = 0, u_N = 0, u_T free.
+  const Eigen::MatrixXd W(k.problem.W);
+  for (const int a : {4, 7}) {
+    k.problem.mu[a] = 0.0;
+    k.r.segment<2>(3 * a + 1).setZero();
+    k.r[3 * a] = 0.7;
+    k.u.segment<3>(3 * a) << 0.0, 0.3, -0.2;
+  }
+  k.problem.q = k.u - W * k.r;
+  REQUIRE(local_error(k.problem, k.r).error <= 1e-14);
   Solution s;
   const SolverReport report = find_solver("ipm")->make()->solve(k.problem, tight(1e-10), s);
-  CHECK(report.status == SolverStatus::invalid_input);
-  CHECK_THAT(report.message, Catch::Matchers::Contains("contact 4 is frictionless"));
+  INFO(report.message << ", " << report.iterations << " iterations");
+  CHECK(report.status == SolverStatus::converged);
+  CHECK((s.r - k.r).norm() <= 1e-6 * k.r.norm());
+  CHECK(s.r.segment<2>(13).norm() == 0.0);  // r_T = mu x_T exactly 0 at a frictionless contact
+
+  k.problem.q.setZero();
+  const SolverReport at_rest = find_solver("ipm")->make()->solve(k.problem, tight(1e-10), s);
+  CHECK(at_rest.status == SolverStatus::converged);
+  CHECK(at_rest.iterations == 0);
+  CHECK(s.r.norm() == 0.0);
 }
