@@ -298,3 +298,37 @@ TEST_CASE("ipm (3D) solves frictionless contacts among frictional ones, and q = 
   CHECK(at_rest.iterations == 0);
   CHECK(s.r.norm() == 0.0);
 }
+
+TEST_CASE("ipm reaches 1e-8 on the corpus' perturbed public problems, 2D and Box_Stacks, both halves", "[ipm][corpus]") {
+  // The committed corpus (data/corpus/README.md). ipm does not reach 1e-8 on the engine's
+  // steps, nor on three of the four perturbed Capsules (docs/results/corpus.md; the two
+  // with mu x 0.5 are kept here with an honesty check only).
+  const std::string half = GENERATE(as<std::string>{}, "tune", "report");
+  const std::string seed = half == "tune" ? "s1" : "s2";
+  const std::string stem = GENERATE(as<std::string>{}, "fc2d_granularflowonwall_02020_00213_mu0.5",
+                                    "fc2d_granularflowonwall_02020_00213_mu2",
+                                    "gfc2d_granularflowonwall_00069_00350_mu0.5",
+                                    "gfc2d_granularflowonwall_00069_00350_mu2",
+                                    "FC2D_SliderCrankLagrangian00000_mu0.5", "FC2D_SliderCrankLagrangian00000_mu2",
+                                    "Box_Stacks-i0122-82-5_mu0.5", "Box_Stacks-i0122-82-5_mu2",
+                                    "Capsules-i125-1213_mu0.5");
+  const std::string name = stem + "_noise1e-3_" + seed + ".hdf5";
+  INFO(half << "/" << name);
+  const FclibFile file = read_fclib(test::source_dir() + "/data/corpus/" + half + "/" + name);
+  auto solver = find_solver("ipm")->make();
+  Solution s;
+  SolverOptions options = tight(1e-8);
+  options.max_iterations = 300;
+  const SolverReport report = file.kind == FclibKind::local ? solver->solve(file.local, options, s)
+                                                           : solver->solve_global(file.global, options, s);
+  INFO(report.message << ", " << report.iterations << " iterations, err " << report.error);
+  if (stem.rfind("Capsules", 0) == 0) {
+    // Not reached today (1.2e-8 and 2.0e-6): whatever it reaches, the status and the error are honest.
+    CHECK((report.status == SolverStatus::converged) == (report.error <= 1e-8));
+    if (file.kind == FclibKind::local) CHECK(report.error == Approx(local_error(file.local, s.r).error));
+    return;
+  }
+  CHECK(report.status == SolverStatus::converged);
+  CHECK(report.error <= 1e-8);
+  if (file.kind == FclibKind::local) CHECK(local_error(file.local, s.r).error <= 1e-8);
+}
