@@ -265,6 +265,16 @@ PYBIND11_MODULE(_nscd, m) {
       .def_readwrite("lipschitz_decrease", &O::Pg::lipschitz_decrease)
       .def_readwrite("outer_loop", &O::Pg::outer_loop)
       .def_readwrite("outer_ratio", &O::Pg::outer_ratio);
+  py::class_<O::Ipm>(m, "IpmOptions")
+      .def_readwrite("step_fraction", &O::Ipm::step_fraction)
+      .def_readwrite("initial_slack", &O::Ipm::initial_slack)
+      .def_readwrite("linearise_friction", &O::Ipm::linearise_friction)
+      .def_readwrite("smoothing", &O::Ipm::smoothing)
+      .def_readwrite("lag_sign_flips", &O::Ipm::lag_sign_flips)
+      .def_readwrite("damping", &O::Ipm::damping)
+      .def_readwrite("stall_iterations", &O::Ipm::stall_iterations)
+      .def_readwrite("use_warm_start", &O::Ipm::use_warm_start)
+      .def_readwrite("warm_start_shift", &O::Ipm::warm_start_shift);
   py::class_<O>(m, "SolverOptions", "one set of options per solve (solvers/options.hpp)")
       .def(py::init<>())
       .def_readwrite("tolerance", &O::tolerance)
@@ -282,6 +292,7 @@ PYBIND11_MODULE(_nscd, m) {
       .def_readwrite("lemke", &O::lemke)
       .def_readwrite("nlopt", &O::nlopt)
       .def_readwrite("pg", &O::pg)
+      .def_readwrite("ipm", &O::ipm)
       .def("validate", [](const O& o) { return o.validate(); }, "empty if valid, else what is wrong");
 
   py::class_<SolverReport>(m, "SolverReport", "status, error, iterations, seconds and history of one solve")

@@ -26,7 +26,8 @@ __all__ = ["Bodies", "Contacts", "FclibError", "FclibFile", "GlobalProblem", "Lo
            "solver_info", "solvers", "unsupported_reason", "write_fclib", "write_snapshot", "__version__"]
 
 # The options sub-struct each backend reads (SolverOptions.<field>).
-_BACKEND_OPTIONS = {"nsgs": "nsgs", "fb-newton": "fb_newton", "lemke": "lemke", "nlopt": "nlopt", "pg": "pg"}
+_BACKEND_OPTIONS = {"nsgs": "nsgs", "fb-newton": "fb_newton", "lemke": "lemke", "nlopt": "nlopt", "pg": "pg",
+                    "ipm": "ipm"}
 _ENUMS = {"sweep": SweepOrder, "step_rule": NsgsStepRule, "linear_solver": LinearSolver}
 _COMMON = ("check_every", "verbosity", "record_history")
 

@@ -133,6 +133,15 @@ def test_backend_options_by_name_reach_the_backend():
     assert plain.converged and default.converged
     assert plain.report.iterations > default.report.iterations  # under-relaxed: slower
     assert nscd.solve(p, solver="fb-newton", linear_solver="umfpack").converged
+    # ipm's options too, in 2D and 3D: a step fraction of one half takes more iterations.
+    for d in (2, 3):
+        q = one_contact(d)
+        full = nscd.solve(q, solver="ipm", tol=1e-10)
+        halved = nscd.solve(q, solver="ipm", tol=1e-10, step_fraction=0.5)
+        assert full.converged and halved.converged
+        assert halved.report.iterations > full.report.iterations
+    with pytest.raises(ValueError, match="ipm.step_fraction"):
+        nscd.solve(p, solver="ipm", step_fraction=1.5)
 
 
 def test_a_solver_object_re_solves_with_a_new_q_and_a_warm_start():
