@@ -74,7 +74,7 @@ namespace nscd {
 
 // The 3D path: solvers/ipm_soc.cpp.
 Vector ipm_soc_impulses(const LocalProblem& problem, const SparseMatrix& W, const SolverOptions& options,
-                        SolveMonitor& monitor, SolverReport& report);
+                        const Vector& warm_start, SolveMonitor& monitor, SolverReport& report);
 
 namespace {
 
@@ -747,9 +747,9 @@ Vector IpmSolver::iterate(const LocalProblem& problem, const SolverOptions& opti
   }
   if (d == 3) {
     // The second-order cones (solvers/ipm_soc.cpp), in the contact form.
-    if (problem.W.size() > 0) return ipm_soc_impulses(problem, problem.W, options, monitor, report);
+    if (problem.W.size() > 0) return ipm_soc_impulses(problem, problem.W, options, warm_start, monitor, report);
     const SparseMatrix assembled = problem.factors.H.transpose() * problem.factors.G;
-    return ipm_soc_impulses(problem, assembled, options, monitor, report);
+    return ipm_soc_impulses(problem, assembled, options, warm_start, monitor, report);
   }
   const double qnorm = problem.q.norm();
 

@@ -31,7 +31,8 @@
 //
 // The variables are scaled as in 2D (largest |q| = 1, mean W_NN = 1); convergence is the
 // error of formulation.md §4 on the unscaled r with u = W r + q, and the best iterate is
-// returned. Measured on the corpus: docs/results/corpus.md.
+// returned. The warm start is used only with ipm.use_warm_start (moved into the interior).
+// Measured on the corpus: docs/results/corpus.md.
 
 #include "formulation/error.hpp"
 #include "formulation/problem.hpp"
@@ -130,7 +131,7 @@ class SocNewton {
     lagged_.assign(nc_, 0);
   }
 
-  // t_a = u_T / |u_T| at the iterate (u: scaled), and the D of each contact.
+  // t_a = u_T / |u_T| at the iterate (u: scaled); no contact lagged yet.
   void set_point(const Vector& u) {
     for (int a = 0; a < nc_; ++a) {
       const double t1 = u[3 * a + 1], t2 = u[3 * a + 2], n = std::hypot(t1, t2);
@@ -235,7 +236,7 @@ class SocNewton {
 
 // The 3D path of the ipm backend (solvers/ipm.cpp): returns the best iterate's impulses.
 Vector ipm_soc_impulses(const LocalProblem& problem, const SparseMatrix& W, const SolverOptions& options,
-                        SolveMonitor& monitor, SolverReport& report) {
+                        const Vector& warm_start, SolveMonitor& monitor, SolverReport& report) {
   const auto& settings = options.ipm;
   const int nc = problem.contacts(), m = 3 * nc;
   Vector best_r = Vector::Zero(m);
@@ -263,6 +264,22 @@ Vector ipm_soc_impulses(const LocalProblem& problem, const SparseMatrix& W, cons
   SocNewton newton(Ws, mu, settings.damping);
   Vector x = Vector::Zero(m), w = Vector::Zero(m);
   for (int a = 0; a < nc; ++a) x[3 * a] = w[3 * a] = settings.initial_slack;
+  if (settings.use_warm_start && warm_start.size() == m) {
+    // From the warm start (ipm.use_warm_start): x = D r and w = D^-1 (u + s e_N), each moved
+    // into the interior of L by warm_start_shift (scaled units) past its cone's boundary.
+    const Vector rs = warm_start / R;
+    const Vector us = Ws * rs + qs;
+    for (int a = 0; a < nc; ++a) {
+      const double s = mu[a] * std::hypot(us[3 * a + 1], us[3 * a + 2]);
+      const double inverse_mu = mu[a] > 0.0 ? 1.0 / mu[a] : 0.0;  // x_T is free where mu = 0 (r_T = 0)
+      const Eigen::Vector3d xa(rs[3 * a], inverse_mu * rs[3 * a + 1], inverse_mu * rs[3 * a + 2]);
+      const Eigen::Vector3d wa(us[3 * a] + s, mu[a] * us[3 * a + 1], mu[a] * us[3 * a + 2]);
+      x.segment<3>(3 * a) = xa;
+      w.segment<3>(3 * a) = wa;
+      x[3 * a] = std::max(xa[0], xa.tail<2>().norm()) + settings.warm_start_shift;
+      w[3 * a] = std::max(wa[0], wa.tail<2>().norm()) + settings.warm_start_shift;
+    }
+  }
   Vector r(m), u(m), y(m), F1(m), rhs(m), dx(m), dw(m), dx_aff(m), dw_aff(m), xw(m), corr(m);
   Vector r_unscaled(m), u_unscaled(m);
   double best_error = std::numeric_limits<double>::infinity();

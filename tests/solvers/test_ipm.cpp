@@ -332,3 +332,21 @@ TEST_CASE("ipm reaches 1e-8 on the corpus' perturbed public problems, 2D and Box
   CHECK(report.error <= 1e-8);
   if (file.kind == FclibKind::local) CHECK(local_error(file.local, s.r).error <= 1e-8);
 }
+
+TEST_CASE("ipm (3D) with use_warm_start starts near a close guess: fewer iterations than cold", "[ipm]") {
+  std::mt19937 rng(17);
+  const Known3D k = known_3d_problem(30, 0.3, rng);
+  auto solver = find_solver("ipm")->make();
+  Solution cold_s, warm_s;
+  const SolverReport cold = solver->solve(k.problem, tight(1e-10), cold_s);
+  SolverOptions options = tight(1e-10);
+  options.ipm.use_warm_start = true;
+  const Vector guess = 1.01 * k.r;  // near the solution, off it
+  REQUIRE(local_error(k.problem, guess).error > 1e-10);
+  const SolverReport warm = solver->solve(k.problem, options, guess, warm_s);
+  INFO("cold " << cold.iterations << ", warm " << warm.iterations << ": " << warm.message);
+  CHECK(cold.status == SolverStatus::converged);
+  CHECK(warm.status == SolverStatus::converged);
+  CHECK(warm.iterations < cold.iterations);
+  CHECK((warm_s.r - k.r).norm() <= 1e-6 * k.r.norm());
+}
