@@ -280,13 +280,13 @@ Vector ipm_soc_impulses(const LocalProblem& problem, const SparseMatrix& W, cons
       w[3 * a] = std::max(wa[0], wa.tail<2>().norm()) + settings.warm_start_shift;
     }
   }
-  Vector r(m), u(m), y(m), F1(m), rhs(m), dx(m), dw(m), dx_aff(m), dw_aff(m), xw(m), corr(m);
+  Vector r(m), u(m), F1(m), rhs(m), dx(m), dw(m), dx_aff(m), dw_aff(m), xw(m), corr(m);
   Vector r_unscaled(m), u_unscaled(m);
   double best_error = std::numeric_limits<double>::infinity();
   int iteration = 0, since_best = 0;
   bool stopped = false;
   while (true) {
-    // r = D^-1 x, u = W r + q, y = u + s e_N (scaled).
+    // r = D^-1 x, u = W r + q (scaled).
     for (int a = 0; a < nc; ++a) {
       r[3 * a] = x[3 * a];
       r[3 * a + 1] = mu[a] * x[3 * a + 1];
