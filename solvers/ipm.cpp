@@ -56,6 +56,7 @@
 
 #include "formulation/delassus.hpp"
 #include "formulation/error.hpp"
+#include "solvers/ipm_progress.hpp"
 #include "solvers/monitor.hpp"
 #include "solvers/solver.hpp"
 
@@ -522,7 +523,7 @@ void run_interior_point(Form& form, const ConeRays& rays, const Vector& warm_lam
   const int p = rays.constraints(), m = rays.d * rays.nc;
   Vector lambda = warm_lambda, z(p), g(p), r_p(p), r_c(p), dlambda_aff(p), dz_aff(p), dlambda(p), dz(p);
   Vector r(m), u(m);
-  double best_error = std::numeric_limits<double>::infinity();
+  IpmProgress progress;
   best_r.setZero(m);
 
   // Start: lambda from the warm start (or 1), z = max(g, 0) + 1 (scaled units).
@@ -531,30 +532,17 @@ void run_interior_point(Form& form, const ConeRays& rays, const Vector& warm_lam
   form.constraint_values(g, 0.0);
   for (int i = 0; i < p; ++i) z[i] = std::max(g[i], 0.0) + settings.initial_slack;
 
-  int iteration = 0, since_best = 0;
+  int iteration = 0;
   bool stopped = false;
   while (true) {
     if constexpr (std::is_same_v<Form, ContactForm>) form.track(lambda);
     form.exact(lambda, r, u);
     const double error = evaluate(r, u);
-    if (error < best_error) {
-      best_error = error;
-      best_r = r;
-      since_best = 0;
-    } else {
-      ++since_best;
-    }
+    if (progress.improves(error)) best_r = r;
     // on_evaluation sees the iterate in the problem's units (r here is scaled).
     const bool stop = options.on_evaluation ? monitor.record(iteration, error, Vector(impulse_scale * r))
                                             : monitor.record(iteration, error, r);
-    if (stop) {
-      stopped = true;
-      break;
-    }
-    if (since_best > settings.stall_iterations) {
-      report.status = SolverStatus::max_iterations;
-      report.message = "stalled: no progress in " + std::to_string(settings.stall_iterations) +
-                       " interior-point iterations";
+    if (stop || progress.stalled(settings.stall_iterations, report)) {
       stopped = true;
       break;
     }
@@ -567,16 +555,12 @@ void run_interior_point(Form& form, const ConeRays& rays, const Vector& warm_lam
     double sigma = 0.0, last_alpha_aff = 0.0;
     const auto newton_direction = [&]() {
       if (!form.factorize(lambda, z)) {
-        report.status = SolverStatus::linear_solve_failed;
-        report.message = "the Newton matrix could not be factorised at iteration " + std::to_string(iteration);
-        return false;
+        return ipm_linear_solve_failed(report, "the Newton matrix could not be factorised", iteration);
       }
       // Predictor (affine scaling direction).
       r_c = z.cwiseProduct(lambda);
       if (!form.direction(r_p, r_c, lambda, z, dlambda_aff, dz_aff)) {
-        report.status = SolverStatus::linear_solve_failed;
-        report.message = "the Newton solve failed at iteration " + std::to_string(iteration);
-        return false;
+        return ipm_linear_solve_failed(report, "the Newton solve failed", iteration);
       }
       const double alpha_aff = std::min(step_to_boundary(lambda, dlambda_aff), step_to_boundary(z, dz_aff));
       const double gap_aff = (z + alpha_aff * dz_aff).dot(lambda + alpha_aff * dlambda_aff) / p;
@@ -585,9 +569,7 @@ void run_interior_point(Form& form, const ConeRays& rays, const Vector& warm_lam
       // Corrector: second-order term and centring.
       r_c.array() += dz_aff.array() * dlambda_aff.array() - sigma * gap;
       if (!form.direction(r_p, r_c, lambda, z, dlambda, dz)) {
-        report.status = SolverStatus::linear_solve_failed;
-        report.message = "the Newton solve failed at iteration " + std::to_string(iteration);
-        return false;
+        return ipm_linear_solve_failed(report, "the Newton solve failed", iteration);
       }
       return true;
     };

@@ -36,6 +36,7 @@
 
 #include "formulation/error.hpp"
 #include "formulation/problem.hpp"
+#include "solvers/ipm_progress.hpp"
 #include "solvers/monitor.hpp"
 #include "solvers/options.hpp"
 #include "solvers/report.hpp"
@@ -282,8 +283,8 @@ Vector ipm_soc_impulses(const LocalProblem& problem, const SparseMatrix& W, cons
   }
   Vector r(m), u(m), F1(m), rhs(m), dx(m), dw(m), dx_aff(m), dw_aff(m), xw(m), corr(m);
   Vector r_unscaled(m), u_unscaled(m);
-  double best_error = std::numeric_limits<double>::infinity();
-  int iteration = 0, since_best = 0;
+  IpmProgress progress;
+  int iteration = 0;
   bool stopped = false;
   while (true) {
     // r = D^-1 x, u = W r + q (scaled).
@@ -297,21 +298,8 @@ Vector ipm_soc_impulses(const LocalProblem& problem, const SparseMatrix& W, cons
     r_unscaled = R * r;
     u_unscaled = V * u;
     const double error = local_error(problem, r_unscaled, u_unscaled).error;
-    if (error < best_error) {
-      best_error = error;
-      best_r = r_unscaled;
-      since_best = 0;
-    } else {
-      ++since_best;
-    }
-    if (monitor.record(iteration, error, r_unscaled)) {
-      stopped = true;
-      break;
-    }
-    if (since_best > settings.stall_iterations) {
-      report.status = SolverStatus::max_iterations;
-      report.message = "stalled: no progress in " + std::to_string(settings.stall_iterations) +
-                       " interior-point iterations";
+    if (progress.improves(error)) best_r = r_unscaled;
+    if (monitor.record(iteration, error, r_unscaled) || progress.stalled(settings.stall_iterations, report)) {
       stopped = true;
       break;
     }
@@ -328,17 +316,13 @@ Vector ipm_soc_impulses(const LocalProblem& problem, const SparseMatrix& W, cons
     double sigma = 0.0;
     const auto newton_direction = [&]() {
       if (!newton.factorize(x, w)) {
-        report.status = SolverStatus::linear_solve_failed;
-        report.message = "the Newton matrix could not be factorised at iteration " + std::to_string(iteration);
-        return false;
+        return ipm_linear_solve_failed(report, "the Newton matrix could not be factorised", iteration);
       }
       // Predictor: the affine-scaling direction (sigma = 0).
       jordan_product(x, w, xw);
       rhs = -xw;
       if (!newton.direction(x, F1, rhs, dx_aff, dw_aff)) {
-        report.status = SolverStatus::linear_solve_failed;
-        report.message = "the Newton solve failed at iteration " + std::to_string(iteration);
-        return false;
+        return ipm_linear_solve_failed(report, "the Newton solve failed", iteration);
       }
       const double alpha_aff = std::min(step_to_cone_boundary(x, dx_aff), step_to_cone_boundary(w, dw_aff));
       const double gap_aff = (x + alpha_aff * dx_aff).dot(w + alpha_aff * dw_aff) / nc;
@@ -348,9 +332,7 @@ Vector ipm_soc_impulses(const LocalProblem& problem, const SparseMatrix& W, cons
       rhs = -xw - corr;
       for (int a = 0; a < nc; ++a) rhs[3 * a] += sigma * gap;
       if (!newton.direction(x, F1, rhs, dx, dw)) {
-        report.status = SolverStatus::linear_solve_failed;
-        report.message = "the Newton solve failed at iteration " + std::to_string(iteration);
-        return false;
+        return ipm_linear_solve_failed(report, "the Newton solve failed", iteration);
       }
       return true;
     };
