@@ -41,7 +41,9 @@ const std::vector<cli::OptionSpec>& solve_options() {
        "evaluate the error every k iterations, and (nsgs) where its estimate predicts the tolerance "
        "(default " + std::to_string(d.check_every) + ")",
        "K"},
-      {"guess", true, "warm start from /guesses/K of the file (1-based)", "K"},
+      {"guess", true, "warm start from /guesses/K of the file (1-based); ipm starts from it only with --ipm-warm-start", "K"},
+      {"ipm-warm-start", false,
+       "ipm: start from the warm start moved into the cones' interior (default: from its own interior point)"},
       {"triangular-mass", true,
        std::string("global M stored as one triangle: symmetric (one half of a symmetric M, mirrored) | "
                    "as-given (a triangular M, sparse LU) (default ") +
@@ -102,6 +104,7 @@ int solve_command(int argc, char** argv) {
   options.time_limit = args.positive("time-limit", options.time_limit);
   options.check_every = args.integer("check-every", options.check_every, 1);
   cli::apply_nsgs_flags(args, options.nsgs);
+  if (args.has("ipm-warm-start")) options.ipm.use_warm_start = true;
   options.threads = cli::threads_flag(args, options.threads);
   if (args.has("triangular-mass")) {
     const std::string reading = args.text("triangular-mass", "");

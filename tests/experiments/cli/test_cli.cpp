@@ -308,3 +308,19 @@ TEST_CASE("nscd solve --out on an unconverged or failed solve: JSON line, exit 3
     CHECK(!std::filesystem::exists(history));
   }
 }
+
+TEST_CASE("nscd solve --ipm-warm-start: ipm starts from the --guess, and only then", "[cli]") {
+  // A corpus copy whose /guesses/1 is the original's reference solution: near this problem's.
+  const std::string in = source_dir() + "/data/corpus/tune/gfc2d_granularflowonwall_00069_00350_mu2_noise1e-3_s1.hdf5";
+  const std::string base = nscd_binary() + " solve " + in + " --solver ipm --tol 1e-10 --guess 1";
+  const auto cold = run_command(base);
+  const auto warm = run_command(base + " --ipm-warm-start");
+  INFO(cold.output << warm.output);
+  REQUIRE(cold.exit_code == 0);
+  REQUIRE(warm.exit_code == 0);
+  CHECK(json_number(warm.output, "error") <= 1e-10);
+  // Without the flag the guess is not used: the iterations are those of a start from r = 0.
+  const auto none = run_command(nscd_binary() + " solve " + in + " --solver ipm --tol 1e-10");
+  CHECK(json_number(none.output, "iterations") == json_number(cold.output, "iterations"));
+  CHECK(json_number(warm.output, "iterations") != json_number(cold.output, "iterations"));
+}
