@@ -156,8 +156,8 @@ class SocNewton {
     return count;
   }
 
-  // A v = D^-1 (I + E) W D^-1 v.
-  void apply_A(const Vector& v, Vector& out) {
+  // The velocity change W D^-1 v of a direction v of x (scaled).
+  const Vector& velocity_change(const Vector& v) {
     scaled_.resize(v.size());
     for (int a = 0; a < nc_; ++a) {
       scaled_[3 * a] = v[3 * a];
@@ -165,6 +165,11 @@ class SocNewton {
       scaled_[3 * a + 2] = mu_[a] * v[3 * a + 2];
     }
     du_ = Ws_ * scaled_;
+    return du_;
+  }
+  // A v = D^-1 (I + E) W D^-1 v.
+  void apply_A(const Vector& v, Vector& out) {
+    velocity_change(v);
     for (int a = 0; a < nc_; ++a) {
       const double e1 = lagged_[a] ? 0.0 : mu_[a] * t_[2 * a], e2 = lagged_[a] ? 0.0 : mu_[a] * t_[2 * a + 1];
       out[3 * a] = du_[3 * a] + e1 * du_[3 * a + 1] + e2 * du_[3 * a + 2];
@@ -172,9 +177,6 @@ class SocNewton {
       out[3 * a + 2] = mu_[a] * du_[3 * a + 2];
     }
   }
-  // The velocity change W D^-1 v of the last apply_A (scaled).
-  const Vector& last_velocity_change() const { return du_; }
-
   // Factorises L_w + L_x A (+ damping I) at (x, w).
   bool factorize(const Vector& x, const Vector& w) {
     triplets_.clear();
@@ -338,9 +340,7 @@ Vector ipm_soc_impulses(const LocalProblem& problem, const SparseMatrix& W, cons
     };
     bool solved = newton_direction();
     if (solved && settings.lag_sign_flips) {
-      // The velocity change of the direction: W D^-1 dx (apply_A leaves it).
-      newton.apply_A(dx, rhs);
-      if (newton.lag_turns(u, newton.last_velocity_change()) > 0) solved = newton_direction();
+      if (newton.lag_turns(u, newton.velocity_change(dx)) > 0) solved = newton_direction();
     }
     if (!solved) {
       stopped = true;

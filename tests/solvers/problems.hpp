@@ -1,11 +1,13 @@
 #pragma once
 // Small helpers shared by the solver tests; the synthetic problems come from the
 // problem zoo (formulation/zoo/zoo.hpp: zoo::random_dense, zoo::overflowing).
+#include "formulation/fclib.hpp"
 #include "formulation/problem.hpp"
 #include "formulation/zoo/zoo.hpp"
 #include "solvers/solver.hpp"
 
 #include <initializer_list>
+#include <string>
 #include <random>
 
 namespace nscd::test {
@@ -24,6 +26,18 @@ inline SolverReport solve_with(const char* backend, const LocalProblem& p, doubl
   options.tolerance = tolerance;
   options.max_iterations = max_iterations;
   return find_solver(backend)->make()->solve(p, options, s);
+}
+
+// Solves a file's problem, local or global, with `solver`.
+inline SolverReport solve_file(const FclibFile& file, Solver& solver, const SolverOptions& options,
+                               Solution& solution) {
+  return file.kind == FclibKind::global ? solver.solve_global(file.global, options, solution)
+                                        : solver.solve(file.local, options, solution);
+}
+// The same with a backend from the registry.
+inline SolverReport solve_file(const FclibFile& file, const std::string& backend, const SolverOptions& options,
+                               Solution& solution) {
+  return solve_file(file, *find_solver(backend)->make(), options, solution);
 }
 
 }  // namespace nscd::test

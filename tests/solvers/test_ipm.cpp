@@ -71,18 +71,16 @@ GlobalProblem random_rigid_problem(int bodies, int contacts, double mu, std::mt1
 
 }  // namespace
 
-TEST_CASE("ipm reaches 1e-10 on the shared 2D problems", "[ipm]") {
+TEST_CASE("ipm reaches 1e-10 on the shared 2D and 3D problems", "[ipm]") {
   const std::string name = GENERATE(as<std::string>{}, "fc2d_granularflowonwall_02020_00213.hdf5",
                                     "gfc2d_granularflowonwall_00069_00350.hdf5",
-                                    "FC2D_SliderCrankLagrangian00000.hdf5");
+                                    "FC2D_SliderCrankLagrangian00000.hdf5", "Box_Stacks-i0122-82-5.hdf5",
+                                    "Capsules-i125-1213.hdf5");
   INFO(name);
   const FclibFile file = read_fclib(test::shared_problem(name));
-  auto solver = find_solver("ipm")->make();
   Solution s;
-  const SolverOptions options = tight(1e-10);
-  const SolverReport report = file.kind == FclibKind::local ? solver->solve(file.local, options, s)
-                                                           : solver->solve_global(file.global, options, s);
-  INFO(report.message);
+  const SolverReport report = test::solve_file(file, "ipm", tight(1e-10), s);
+  INFO(report.message << ", " << report.iterations << " iterations");
   CHECK(report.status == SolverStatus::converged);
   CHECK(report.error <= 1e-10);
   // Recomputed independently of the report.
@@ -254,24 +252,6 @@ TEST_CASE("ipm (3D) finds a known solution with every contact state to 1e-10", "
   CHECK((s.r - k.r).norm() <= 1e-6 * k.r.norm());
 }
 
-TEST_CASE("ipm reaches 1e-10 on the shared 3D problems", "[ipm]") {
-  const std::string name =
-      GENERATE(as<std::string>{}, "Box_Stacks-i0122-82-5.hdf5", "Capsules-i125-1213.hdf5");
-  INFO(name);
-  const FclibFile file = read_fclib(test::shared_problem(name));
-  REQUIRE(file.dimension() == 3);
-  auto solver = find_solver("ipm")->make();
-  Solution s;
-  const SolverOptions options = tight(1e-10);
-  const SolverReport report = file.kind == FclibKind::local ? solver->solve(file.local, options, s)
-                                                           : solver->solve_global(file.global, options, s);
-  INFO(report.message << ", " << report.iterations << " iterations");
-  CHECK(report.status == SolverStatus::converged);
-  CHECK(report.error <= 1e-10);
-  if (file.kind == FclibKind::local) CHECK(local_error(file.local, s.r).error <= 1e-10);
-  else CHECK(report.equation_residual <= 1e-12);
-}
-
 TEST_CASE("ipm (3D) solves frictionless contacts among frictional ones, and q = 0 at once", "[ipm]") {
   std::mt19937 rng(5);
   Known3D k = known_3d_problem(12, 0.3, rng);
@@ -315,12 +295,10 @@ TEST_CASE("ipm reaches 1e-8 on the corpus' perturbed public problems, 2D and Box
   const std::string name = stem + "_noise1e-3_" + seed + ".hdf5";
   INFO(half << "/" << name);
   const FclibFile file = read_fclib(test::source_dir() + "/data/corpus/" + half + "/" + name);
-  auto solver = find_solver("ipm")->make();
   Solution s;
   SolverOptions options = tight(1e-8);
   options.max_iterations = 300;
-  const SolverReport report = file.kind == FclibKind::local ? solver->solve(file.local, options, s)
-                                                           : solver->solve_global(file.global, options, s);
+  const SolverReport report = test::solve_file(file, "ipm", options, s);
   INFO(report.message << ", " << report.iterations << " iterations, err " << report.error);
   if (stem.rfind("Capsules", 0) == 0) {
     // Not reached today (1.2e-8 and 2.0e-6): whatever it reaches, the status and the error are honest.

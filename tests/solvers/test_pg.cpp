@@ -18,12 +18,6 @@ using namespace nscd;
 
 namespace {
 
-SolverReport solve_file(const FclibFile& file, const SolverOptions& options, Solution& solution) {
-  auto solver = find_solver("pg")->make();
-  return file.kind == FclibKind::global ? solver->solve_global(file.global, options, solution)
-                                        : solver->solve(file.local, options, solution);
-}
-
 // Uniform numbers in [-1, 1) from a fixed 64-bit LCG (reproducible everywhere).
 struct Uniform {
   std::uint64_t state;
@@ -64,13 +58,13 @@ TEST_CASE("pg: acceleration with restart takes fewer iterations than plain PG to
     options.time_limit = 30.0;      // a guard for sanitizer builds; a Release run takes 0.2 s
     options.record_history = false;
     Solution accelerated_solution, plain_solution;
-    const SolverReport accelerated = solve_file(file, options, accelerated_solution);
+    const SolverReport accelerated = test::solve_file(file, "pg", options, accelerated_solution);
     INFO("accelerated: " << accelerated.iterations << " iterations, err " << accelerated.error);
     REQUIRE(accelerated.converged());
     if (accelerated.iterations == 0) continue;  // the start already solves it
     options.pg.accelerate = false;
     options.max_iterations = accelerated.iterations;
-    const SolverReport plain = solve_file(file, options, plain_solution);
+    const SolverReport plain = test::solve_file(file, "pg", options, plain_solution);
     INFO("plain after as many iterations: err " << plain.error << " (" << to_string(plain.status) << ")");
     CHECK_FALSE(plain.converged());
     CHECK(plain.error > accelerated.error);
@@ -87,7 +81,7 @@ TEST_CASE("pg: De Saxce's correction updated at every step also reaches 1e-6", "
     options.time_limit = 30.0;
     options.pg.outer_loop = false;
     Solution s;
-    const SolverReport report = solve_file(file, options, s);
+    const SolverReport report = test::solve_file(file, "pg", options, s);
     INFO(to_string(report.status) << ", " << report.iterations << " iterations, err " << report.error);
     CHECK(report.converged());
     CHECK(s.r.allFinite());

@@ -7,6 +7,7 @@
 #include "formulation/fclib.hpp"
 #include "solvers/defaults.hpp"
 #include "solvers/solver.hpp"
+#include "problems.hpp"
 #include "support.hpp"
 
 #include <string>
@@ -15,13 +16,6 @@
 using namespace nscd;
 
 namespace {
-
-// Solves a file's problem (local or global) and returns the report.
-SolverReport solve_file(const FclibFile& file, Solver& solver, const SolverOptions& options,
-                        Solution& solution) {
-  return file.kind == FclibKind::global ? solver.solve_global(file.global, options, solution)
-                                        : solver.solve(file.local, options, solution);
-}
 
 // The error of a solution recomputed here, independently of the backend's report.
 double independent_error(const FclibFile& file, const Solution& s) {
@@ -45,7 +39,7 @@ TEST_CASE("every backend reaches 1e-6 on every shared problem", "[shared][backen
   if (!limitation.empty()) {
     // A documented limitation of the backend (registry): refused with that reason, not solved silently.
     Solution s;
-    const SolverReport report = solve_file(file, *solver, SolverOptions{}, s);
+    const SolverReport report = test::solve_file(file, *solver, SolverOptions{}, s);
     CHECK(report.status == SolverStatus::invalid_input);
     CHECK(report.message == limitation);
     WARN(limitation);
@@ -56,7 +50,7 @@ TEST_CASE("every backend reaches 1e-6 on every shared problem", "[shared][backen
   options.max_iterations = 20000;
   options.time_limit = 60.0;
   Solution s;
-  const SolverReport report = solve_file(file, *solver, options, s);
+  const SolverReport report = test::solve_file(file, *solver, options, s);
   INFO("status " << to_string(report.status) << ": " << report.message << ", " << report.iterations
                  << " iterations, err " << report.error);
   CHECK(report.status == SolverStatus::converged);
@@ -111,7 +105,7 @@ TEST_CASE("nsgs with LMGC90-style skipping of zero contacts still reaches 1e-6 h
   options.nsgs.skip_after = 3;
   options.nsgs.revisit_every = 10;
   Solution s;
-  const SolverReport report = solve_file(file, *solver, options, s);
+  const SolverReport report = test::solve_file(file, *solver, options, s);
   CHECK(report.converged());
   // The error is recomputed on every contact, skipped ones included.
   CHECK(independent_error(file, s) <= 1e-6 * (1 + 1e-9));
@@ -135,7 +129,7 @@ TEST_CASE("nsgs step rules: spectral and trace reach 1e-6 on every shared proble
   options.nsgs.step_rule = rule;
   options.nsgs.projection_steps = steps;
   Solution s;
-  const SolverReport report = solve_file(file, *solver, options, s);
+  const SolverReport report = test::solve_file(file, *solver, options, s);
   CHECK(report.converged());
   CHECK(independent_error(file, s) <= 1e-6 * (1 + 1e-9));
 }
@@ -149,7 +143,7 @@ TEST_CASE("nsgs step rules: the normal-compliance step fails honestly on the 2D 
   options.max_iterations = 3000;
   options.nsgs.step_rule = NsgsStepRule::normal;
   Solution s;
-  const SolverReport report = solve_file(file, *solver, options, s);
+  const SolverReport report = test::solve_file(file, *solver, options, s);
   CHECK(report.status == SolverStatus::max_iterations);
   CHECK(report.error > 1e-6);
   CHECK(std::isfinite(report.error));
@@ -170,12 +164,12 @@ TEST_CASE("nsgs predicted checks stop near the first converged sweep with few ev
   every.check_every = 1;
   every.nsgs.predict_check = false;
   Solution s1, s2;
-  const SolverReport reference = solve_file(file, *solver, every, s1);
+  const SolverReport reference = test::solve_file(file, *solver, every, s1);
   REQUIRE(reference.converged());
   SolverOptions predicted = every;
   predicted.check_every = 1000;
   predicted.nsgs.predict_check = true;
-  const SolverReport report = solve_file(file, *solver, predicted, s2);
+  const SolverReport report = test::solve_file(file, *solver, predicted, s2);
   CHECK(report.converged());
   CHECK(independent_error(file, s2) <= 1e-6 * (1 + 1e-9));
   CHECK(report.iterations >= reference.iterations);
@@ -202,8 +196,8 @@ TEST_CASE("standalone_solver_options: nsgs reaches what checking every sweep rea
   SolverOptions every = defaults;
   every.check_every = 1;
   Solution s1, s2;
-  const SolverReport reference = solve_file(file, *solver, every, s1);
-  const SolverReport report = solve_file(file, *solver, defaults, s2);
+  const SolverReport reference = test::solve_file(file, *solver, every, s1);
+  const SolverReport report = test::solve_file(file, *solver, defaults, s2);
   CHECK(report.status == reference.status);
   if (reference.converged()) {
     CHECK(independent_error(file, s2) <= tolerance * (1 + 1e-9));
@@ -230,8 +224,8 @@ std::pair<int, int> anderson_against_plain(const std::string& name, int memory) 
   SolverOptions accelerated = plain;
   accelerated.nsgs.anderson_memory = memory;
   Solution s1, s2;
-  const SolverReport gs = solve_file(file, *solver, plain, s1);
-  const SolverReport aa = solve_file(file, *solver, accelerated, s2);
+  const SolverReport gs = test::solve_file(file, *solver, plain, s1);
+  const SolverReport aa = test::solve_file(file, *solver, accelerated, s2);
   REQUIRE(gs.converged());
   CHECK(aa.converged());
   CHECK(independent_error(file, s2) <= 1e-6 * (1 + 1e-9));

@@ -6,6 +6,7 @@
 
 #include "formulation/fclib.hpp"
 #include "solvers/solver.hpp"
+#include "problems.hpp"
 #include "support.hpp"
 
 #include <cstring>
@@ -14,13 +15,6 @@
 using namespace nscd;
 
 namespace {
-
-SolverReport solve_file(const FclibFile& file, const std::string& backend, const SolverOptions& options,
-                        Solution& solution) {
-  auto solver = find_solver(backend)->make();
-  return file.kind == FclibKind::global ? solver->solve_global(file.global, options, solution)
-                                        : solver->solve(file.local, options, solution);
-}
 
 bool same_bits(const Vector& a, const Vector& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) == 0;
@@ -40,7 +34,7 @@ TEST_CASE("nsgs' coloured and domains sweeps reach 1e-6 on every shared problem"
   options.nsgs.domains = 4;
   options.threads = 2;
   Solution s;
-  const SolverReport report = solve_file(file, "nsgs", options, s);
+  const SolverReport report = test::solve_file(file, "nsgs", options, s);
   INFO(to_string(report.status) << ": " << report.message << ", " << report.iterations << " sweeps, err "
                                 << report.error);
   CHECK(report.status == SolverStatus::converged);
@@ -64,7 +58,7 @@ TEST_CASE("1 and 2 threads give the same bits on every shared problem", "[thread
         options.nsgs.sweep = solver == "nsgs-coloured" ? SweepOrder::coloured : SweepOrder::domains;
         solver = "nsgs";
       }
-      report[k] = solve_file(file, solver, options, s[k]);
+      report[k] = test::solve_file(file, solver, options, s[k]);
     }
     CHECK(report[0].status == report[1].status);
     CHECK(report[0].iterations == report[1].iterations);
